@@ -1,0 +1,1 @@
+//! One module per `basestation` subcommand; each exposes `Args` (clap) and `run`.
