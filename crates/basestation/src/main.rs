@@ -1,6 +1,7 @@
 //! `basestation`: the microimu base station (daemon, recording, offline tools).
 
 mod cli;
+mod input;
 mod plot;
 
 use clap::{Parser, Subcommand};
