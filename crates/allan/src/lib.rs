@@ -1,4 +1,58 @@
 //! Allan variance and noise characterisation (paper sections IV-C..E, IEEE Std 952).
 //!
-//! Owns: deviation estimators, tau grids, confidence intervals, noise-parameter extraction.
-//! Must not know: sensors, files, plots.
+//! Owns: the deviation estimators (overlapping/non-overlapping Allan, modified Allan,
+//! overlapping/non-overlapping Hadamard, total), τ grids, Greenhall EDF with chi-square confidence
+//! intervals, lag-1 autocorrelation noise identification and IEEE 952 / El-Sheimy noise-parameter
+//! extraction (N, B, K, Q, R). Must not know: sensors, files, plots — callers hand it rate or phase
+//! samples and a sample interval.
+//!
+//! Memory: a [`Phase`] holds one f64 per sample (built in place from the rate buffer); every
+//! estimator reads it in place, one O(N) pass per τ, so no copy is made per τ and the peak is the
+//! input array plus O(number of τ).
+//!
+//! ```
+//! use allan::{Phase, TauGrid, analysis::{analyse, Options}};
+//! let rate: Vec<f64> = (0..10_000).map(|i| ((i * 7919) % 1000) as f64 * 1e-3).collect();
+//! let phase = Phase::from_rate(&rate, 0.01).unwrap();
+//! let curve = analyse(&phase, &TauGrid::Octave, &Options::default(), &mut |_, _| {});
+//! assert!(curve.points[0].dev > 0.0 && curve.points[0].n == 9_999);
+//! ```
+
+pub mod analysis;
+pub mod edf;
+pub mod estimators;
+pub mod noise_id;
+pub mod params;
+pub mod phase;
+pub mod taus;
+
+pub use analysis::{Curve, NoiseModel, Options, Point, analyse};
+pub use estimators::Deviation;
+pub use params::{NoiseParams, extract};
+pub use phase::{DataKind, Phase, RateCollector};
+pub use taus::TauGrid;
+
+/// Errors for invalid input series or τ specifications.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// Sample interval not positive and finite.
+    #[error("sample interval τ0 = {0} s must be positive and finite")]
+    BadTau0(f64),
+    /// Too few samples.
+    #[error("series has {len} samples, need at least {need}")]
+    TooShort {
+        /// Samples given.
+        len: usize,
+        /// Samples needed.
+        need: usize,
+    },
+    /// A NaN or infinite sample.
+    #[error("sample {index} is not finite (NaN marks a gap: split the record or fill it first)")]
+    NonFinite {
+        /// 0-based index of the offending sample.
+        index: usize,
+    },
+    /// An unparsable τ grid.
+    #[error("bad tau specification: {0}")]
+    BadTaus(String),
+}

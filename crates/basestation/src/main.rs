@@ -17,6 +17,12 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     // Subcommands: one variant per module in `cli/`, e.g. `Allan(cli::allan::Args)`.
+    /// Inspect and repair MCAP recordings (info, doctor, recover).
+    Mcap(cli::mcap::Args),
+    /// Export an MCAP recording to the CSV recording format.
+    Export(cli::export::Args),
+    /// Allan deviation and IEEE 952 noise parameters (N, B, K) of a static recording.
+    Allan(cli::allan::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -26,7 +32,11 @@ fn main() -> std::process::ExitCode {
             println!("microimu basestation {}", env!("CARGO_PKG_VERSION"));
             Ok(std::process::ExitCode::SUCCESS)
         }
-        Some(command) => match command {},
+        Some(command) => match command {
+            Command::Mcap(a) => cli::mcap::run(a),
+            Command::Export(a) => cli::export::run(a),
+            Command::Allan(a) => cli::allan::run(a),
+        },
     };
     match result {
         Ok(code) => code,

@@ -1,4 +1,31 @@
 //! Orientation Kalman filter and zero-velocity-aided pedestrian navigation (paper section V).
 //!
-//! Owns: strapdown mechanisation, the filters, stance detectors, trajectory metrics.
-//! Must not know: radio packets, files, calibration fitting.
+//! Owns: strapdown mechanisation, initial alignment from gravity, the paper's orientation filter
+//! with ZUPT velocity reset ([`paper`]), a 15-state zero-velocity-aided error-state EKF with an
+//! optional RTS smoother ([`eskf`]), stance (zero-velocity) detectors ([`detect`]), the offline
+//! driver that checks time stamps and runs a whole recording ([`track`]), and trajectory metrics
+//! against a reference ([`metrics`]).
+//!
+//! Must not know: radio packets, files and their formats, calibration fitting. Inputs are SI
+//! samples ([`ImuSample`]: s, m/s², rad/s, µT); outputs are states in a right-handed, z-up
+//! navigation frame whose origin is the start position and whose x axis is the initial heading of
+//! the sensor's x axis.
+//!
+//! Per-sample filter steps use fixed-size `nalgebra` matrices and do not allocate; the offline
+//! driver allocates once per recording (detector statistics and the output trajectory).
+
+pub mod align;
+pub mod detect;
+mod error;
+pub mod eskf;
+pub mod mag;
+pub mod metrics;
+pub mod paper;
+pub mod track;
+mod types;
+
+pub use error::Error;
+pub use types::{ImuSample, NavState};
+
+/// Standard gravity (m/s²), used when the configuration does not estimate it from the data.
+pub const STANDARD_GRAVITY: f64 = 9.80665;

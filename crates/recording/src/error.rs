@@ -96,7 +96,10 @@ impl fmt::Display for Error {
         }
         match &self.kind {
             ErrorKind::Io(e) => write!(f, "{e}"),
-            ErrorKind::MissingHeader => write!(f, "no header row (expected column names such as t,ax,ay,az)"),
+            ErrorKind::MissingHeader => write!(
+                f,
+                "no header row (expected column names such as t,ax,ay,az)"
+            ),
             ErrorKind::BadHeader(e) => write!(f, "bad header: {e}"),
             ErrorKind::NotANumber(cell) => write!(
                 f,
@@ -114,7 +117,9 @@ impl fmt::Display for Error {
                 write!(f, "column has {found} rows, expected {expected}")
             }
             ErrorKind::BadUnits(e) => write!(f, "bad units specification: {e}"),
-            ErrorKind::TooManyColumns(n) => write!(f, "{n} columns is more than the reader accepts"),
+            ErrorKind::TooManyColumns(n) => {
+                write!(f, "{n} columns is more than the reader accepts")
+            }
             ErrorKind::Csv(e) => write!(f, "{e}"),
         }
     }

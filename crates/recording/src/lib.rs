@@ -6,8 +6,10 @@
 //! A recording is a set of equally long `f64` columns addressed by name. An empty cell is
 //! "no sample" and is `NaN` in memory; a non-finite number written in the file is an error, so
 //! `NaN` always means "no sample".
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod error;
+pub mod mcap;
 mod read;
 mod recording;
 mod stream;

@@ -79,7 +79,9 @@ impl RowReader {
                     .at(path)
                     .line(line_no)
             })?;
-            let text = text.trim_end_matches(['\n', '\r']).trim_start_matches('\u{feff}');
+            let text = text
+                .trim_end_matches(['\n', '\r'])
+                .trim_start_matches('\u{feff}');
             if let Some(comment) = text.strip_prefix('#') {
                 if let Some((k, v)) = comment.split_once('=') {
                     meta.push((k.trim().to_string(), v.trim().to_string()));
@@ -93,18 +95,25 @@ impl RowReader {
         };
         let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
         if names.len() > MAX_COLUMNS {
-            return Err(Error::new(ErrorKind::TooManyColumns(names.len())).at(path).line(line_no));
+            return Err(Error::new(ErrorKind::TooManyColumns(names.len()))
+                .at(path)
+                .line(line_no));
         }
         for (i, n) in names.iter().enumerate() {
             if n.is_empty() {
-                return Err(Error::new(ErrorKind::BadHeader(format!("column {} has no name", i + 1)))
-                    .at(path)
-                    .line(line_no));
+                return Err(Error::new(ErrorKind::BadHeader(format!(
+                    "column {} has no name",
+                    i + 1
+                )))
+                .at(path)
+                .line(line_no));
             }
             if names[..i].contains(n) {
-                return Err(Error::new(ErrorKind::BadHeader(format!("column '{n}' appears twice")))
-                    .at(path)
-                    .line(line_no));
+                return Err(Error::new(ErrorKind::BadHeader(format!(
+                    "column '{n}' appears twice"
+                )))
+                .at(path)
+                .line(line_no));
             }
         }
         let factors = names.iter().map(|n| opts.units.factor(n)).collect();
@@ -139,7 +148,9 @@ impl RowReader {
         loop {
             let more = self.csv.read_byte_record(&mut self.record).map_err(|e| {
                 let line = e.position().map_or(0, |p| p.line()) + self.line_offset;
-                Error::new(ErrorKind::Csv(e.to_string())).at(&self.path).line(line)
+                Error::new(ErrorKind::Csv(e.to_string()))
+                    .at(&self.path)
+                    .line(line)
             })?;
             if !more {
                 return Ok(false);
@@ -217,8 +228,9 @@ impl RowReader {
 
     /// Index of column `name`, or a `MissingColumn` error naming the file.
     pub fn index_of(&self, name: &str) -> Result<usize, Error> {
-        self.names.iter().position(|n| n == name).ok_or_else(|| {
-            Error::new(ErrorKind::MissingColumn(name.to_string())).at(&self.path)
-        })
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| Error::new(ErrorKind::MissingColumn(name.to_string())).at(&self.path))
     }
 }

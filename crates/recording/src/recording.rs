@@ -101,7 +101,11 @@ impl Recording {
 
     /// Three columns at once (e.g. `columns::GYRO`).
     pub fn require3(&self, names: [&str; 3]) -> Result<[&[f64]; 3], Error> {
-        Ok([self.require(names[0])?, self.require(names[1])?, self.require(names[2])?])
+        Ok([
+            self.require(names[0])?,
+            self.require(names[1])?,
+            self.require(names[2])?,
+        ])
     }
 
     /// True when every column in `names` is present.
@@ -142,7 +146,11 @@ impl Recording {
             return Some(r);
         }
         let t = self.column(crate::columns::T)?;
-        let mut dt: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).filter(|d| *d > 0.0).collect();
+        let mut dt: Vec<f64> = t
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d > 0.0)
+            .collect();
         if dt.is_empty() {
             return None;
         }

@@ -1,3 +1,5 @@
+//! CSV recording reader and writer: round trips, unit import, and an error for each kind of bad input.
+
 use std::path::PathBuf;
 
 use recording::{CsvStream, ErrorKind, ReadOptions, Recording, Units};
@@ -40,8 +42,18 @@ fn round_trip_preserves_every_value_bit_for_bit() {
     let mut rec = Recording::new();
     rec.set_meta("rate_hz", "640");
     let t: Vec<f64> = (0..1000).map(|i| i as f64 / 640.0).collect();
-    let g: Vec<f64> = (0..1000).map(|i| ((i as f64) * 0.731).sin() * 1e-3 + 1e-17).collect();
-    let m: Vec<f64> = (0..1000).map(|i| if i % 64 == 0 { 21.5 + i as f64 } else { f64::NAN }).collect();
+    let g: Vec<f64> = (0..1000)
+        .map(|i| ((i as f64) * 0.731).sin() * 1e-3 + 1e-17)
+        .collect();
+    let m: Vec<f64> = (0..1000)
+        .map(|i| {
+            if i % 64 == 0 {
+                21.5 + i as f64
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     let pose: Vec<f64> = (0..1000).map(|i| (i / 100) as f64).collect();
     rec.push_column("t", t.clone()).unwrap();
     rec.push_column("gx", g.clone()).unwrap();
@@ -71,7 +83,11 @@ fn units_are_converted_on_import() {
     assert!((rec.require("ax").unwrap()[0] - 9.80665).abs() < 1e-12);
     assert!((rec.require("gz").unwrap()[0] - std::f64::consts::PI).abs() < 1e-12);
     assert!((rec.require("mx").unwrap()[0] - 50.0).abs() < 1e-12);
-    assert_eq!(rec.require("temp").unwrap()[0], 21.0, "temperature is never converted");
+    assert_eq!(
+        rec.require("temp").unwrap()[0],
+        21.0,
+        "temperature is never converted"
+    );
 }
 
 fn expect_err(text: &str) -> recording::Error {
@@ -84,11 +100,17 @@ fn expect_err(text: &str) -> recording::Error {
 #[test]
 fn not_a_number_names_file_line_and_column() {
     let e = expect_err("# c\nt,ax,ay\n0,1,2\n0.1,1,abc\n");
-    assert!(matches!(e.kind, ErrorKind::NotANumber(ref s) if s == "abc"), "{e:?}");
+    assert!(
+        matches!(e.kind, ErrorKind::NotANumber(ref s) if s == "abc"),
+        "{e:?}"
+    );
     assert_eq!(e.line, Some(4));
     assert_eq!(e.column.as_deref(), Some("ay"));
     let msg = e.to_string();
-    assert!(msg.contains("rec.csv:4") && msg.contains("'ay'") && msg.contains("abc"), "{msg}");
+    assert!(
+        msg.contains("rec.csv:4") && msg.contains("'ay'") && msg.contains("abc"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -119,10 +141,28 @@ fn missing_time_stamp_is_an_error() {
 #[test]
 fn ragged_rows_are_errors_both_ways() {
     let e = expect_err("t,ax,ay\n0,1,2\n0.1,1\n");
-    assert!(matches!(e.kind, ErrorKind::Ragged { expected: 3, found: 2 }), "{e:?}");
+    assert!(
+        matches!(
+            e.kind,
+            ErrorKind::Ragged {
+                expected: 3,
+                found: 2
+            }
+        ),
+        "{e:?}"
+    );
     assert_eq!(e.line, Some(3));
     let e = expect_err("t,ax\n0,1,2\n");
-    assert!(matches!(e.kind, ErrorKind::Ragged { expected: 2, found: 3 }), "{e:?}");
+    assert!(
+        matches!(
+            e.kind,
+            ErrorKind::Ragged {
+                expected: 2,
+                found: 3
+            }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -136,24 +176,38 @@ fn missing_required_column_names_it() {
 #[test]
 fn bad_headers_are_errors() {
     assert!(matches!(expect_err("").kind, ErrorKind::MissingHeader));
-    assert!(matches!(expect_err("# only comments\n").kind, ErrorKind::MissingHeader));
-    assert!(matches!(expect_err("t,,ax\n").kind, ErrorKind::BadHeader(_)));
-    assert!(matches!(expect_err("t,ax,ax\n").kind, ErrorKind::BadHeader(_)));
+    assert!(matches!(
+        expect_err("# only comments\n").kind,
+        ErrorKind::MissingHeader
+    ));
+    assert!(matches!(
+        expect_err("t,,ax\n").kind,
+        ErrorKind::BadHeader(_)
+    ));
+    assert!(matches!(
+        expect_err("t,ax,ax\n").kind,
+        ErrorKind::BadHeader(_)
+    ));
 }
 
 #[test]
 fn binary_garbage_is_an_error_not_a_panic() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("garbage.csv");
-    let bytes: Vec<u8> = (0..200_000u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+    let bytes: Vec<u8> = (0..200_000u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
     std::fs::write(&p, bytes).unwrap();
     assert!(Recording::read_csv(&p, &ReadOptions::default()).is_err());
 }
 
 #[test]
 fn missing_file_is_an_io_error_naming_it() {
-    let e = Recording::read_csv(std::path::Path::new("/nonexistent/x.csv"), &ReadOptions::default())
-        .unwrap_err();
+    let e = Recording::read_csv(
+        std::path::Path::new("/nonexistent/x.csv"),
+        &ReadOptions::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e.kind, ErrorKind::Io(_)));
     assert!(e.to_string().contains("/nonexistent/x.csv"));
 }
@@ -181,7 +235,10 @@ fn stream_checks_time_too() {
     let mut s = CsvStream::open(&p, &ReadOptions::default(), &["gx"]).unwrap();
     let mut row = [0.0; 1];
     assert!(s.next_row(&mut row).unwrap());
-    assert!(matches!(s.next_row(&mut row).unwrap_err().kind, ErrorKind::DecreasingTime { .. }));
+    assert!(matches!(
+        s.next_row(&mut row).unwrap_err().kind,
+        ErrorKind::DecreasingTime { .. }
+    ));
 }
 
 #[test]

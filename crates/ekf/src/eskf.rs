@@ -1,0 +1,271 @@
+//! Zero-velocity-aided error-state EKF (OpenShoe/pyshoe family) with bias states.
+//!
+//! Error state δx = [δp, δv, δθ, δb_a, δb_g] (15), closed-loop: every measurement update is
+//! injected into the nominal state and the error reset to zero. Attitude error is in the
+//! navigation frame: R_true = (I + [δθ]×) R̂. Noise parameters are continuous-time densities so
+//! that the filter behaves the same at 200 Hz and 640 Hz.
+
+use crate::mag::{MagConfig, MagReference};
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// 15 × 15 covariance.
+pub type Cov15 = SMatrix<f64, 15, 15>;
+/// 15-element error state.
+pub type Err15 = SVector<f64, 15>;
+
+const P: usize = 0;
+const V: usize = 3;
+const TH: usize = 6;
+const BA: usize = 9;
+const BG: usize = 12;
+
+/// ESKF parameters. The defaults are pyshoe/OpenShoe's noise values converted to densities
+/// at their 200 Hz rate, plus OpenShoe's bias priors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EskfConfig {
+    /// Accelerometer white-noise density driving velocity (m/s²/√Hz).
+    pub acc_noise: f64,
+    /// Gyroscope white-noise density driving attitude (rad/s/√Hz).
+    pub gyro_noise: f64,
+    /// Accelerometer bias random-walk density (m/s³/√Hz).
+    pub acc_bias_walk: f64,
+    /// Gyroscope bias random-walk density (rad/s²/√Hz).
+    pub gyro_bias_walk: f64,
+    /// Initial position standard deviation (m).
+    pub init_pos_std: f64,
+    /// Initial velocity standard deviation (m/s).
+    pub init_vel_std: f64,
+    /// Initial roll/pitch standard deviation (rad).
+    pub init_tilt_std: f64,
+    /// Initial heading standard deviation (rad); heading is defined as 0 at the start.
+    pub init_yaw_std: f64,
+    /// Initial accelerometer bias standard deviation (m/s²).
+    pub init_acc_bias_std: f64,
+    /// Initial gyroscope bias standard deviation (rad/s).
+    pub init_gyro_bias_std: f64,
+    /// Zero-velocity pseudo-measurement standard deviation (m/s).
+    pub zupt_std: f64,
+    /// Zero-angular-rate update standard deviation (rad/s) during stance, or `None` for off.
+    pub zaru_std: Option<f64>,
+    /// Magnetometer heading updates while the field is undisturbed, or `None` for off.
+    pub mag: Option<MagConfig>,
+}
+
+impl Default for EskfConfig {
+    fn default() -> Self {
+        // pyshoe: per-step σ 0.5 m/s² and 0.5 °/s at dt = 1/200 s; density = σ·√dt.
+        let dt: f64 = 1.0 / 200.0;
+        Self {
+            acc_noise: 0.5 * dt.sqrt(),
+            gyro_noise: 0.5f64.to_radians() * dt.sqrt(),
+            acc_bias_walk: 1e-4,
+            gyro_bias_walk: 1e-5,
+            init_pos_std: 1e-5,
+            init_vel_std: 1e-5,
+            init_tilt_std: 0.1f64.to_radians(),
+            init_yaw_std: 0.1f64.to_radians(),
+            init_acc_bias_std: 0.3,
+            // OpenShoe's 0.3 °/s let false ZUPTs corrupt the bias on the PyShoe data (mean
+            // ARMSE-2D 0.104 → 0.084 m with this value); a large turn-on bias is instead taken
+            // from the initial rest (see `TrackConfig::gyro_bias_from_rest`).
+            init_gyro_bias_std: 3e-4,
+            zupt_std: 0.01,
+            zaru_std: None,
+            mag: None,
+        }
+    }
+}
+
+/// Filter state: nominal navigation state, sensor biases and error covariance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Eskf {
+    /// Position (m).
+    pub pos: Vector3<f64>,
+    /// Velocity (m/s).
+    pub vel: Vector3<f64>,
+    /// Attitude (body to navigation).
+    pub q_nb: UnitQuaternion<f64>,
+    /// Accelerometer bias (m/s²), subtracted from the measurement.
+    pub acc_bias: Vector3<f64>,
+    /// Gyroscope bias (rad/s), subtracted from the measurement.
+    pub gyro_bias: Vector3<f64>,
+    /// Error covariance.
+    pub cov: Cov15,
+    gravity_n: Vector3<f64>,
+    cfg: EskfConfig,
+    mag_ref: Option<MagReference>,
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+impl Eskf {
+    /// Filter at the origin, at rest, with attitude `q_nb` and local gravity `gravity` (m/s²).
+    pub fn new(q_nb: UnitQuaternion<f64>, gravity: f64, cfg: EskfConfig) -> Self {
+        let mut d = Err15::zeros();
+        let sq = |x: f64| x * x;
+        for i in 0..3 {
+            d[P + i] = sq(cfg.init_pos_std);
+            d[V + i] = sq(cfg.init_vel_std);
+            d[BA + i] = sq(cfg.init_acc_bias_std);
+            d[BG + i] = sq(cfg.init_gyro_bias_std);
+        }
+        d[TH] = sq(cfg.init_tilt_std);
+        d[TH + 1] = sq(cfg.init_tilt_std);
+        d[TH + 2] = sq(cfg.init_yaw_std);
+        Self {
+            pos: Vector3::zeros(),
+            vel: Vector3::zeros(),
+            q_nb,
+            acc_bias: Vector3::zeros(),
+            gyro_bias: Vector3::zeros(),
+            cov: Cov15::from_diagonal(&d),
+            gravity_n: Vector3::new(0.0, 0.0, -gravity),
+            cfg,
+            mag_ref: None,
+        }
+    }
+
+    /// Sets the initial gyro-bias estimate (rad/s), e.g. the mean rate over an initial rest.
+    pub fn set_gyro_bias(&mut self, b: Vector3<f64>) {
+        self.gyro_bias = b;
+    }
+
+    /// Sets the magnetic reference used by heading updates (see [`EskfConfig::mag`]).
+    pub fn set_mag_reference(&mut self, r: Option<MagReference>) {
+        self.mag_ref = r;
+    }
+
+    /// Strapdown mechanisation and covariance propagation over `dt` (s) with the sample's
+    /// specific force `acc` (m/s²) and angular rate `gyro` (rad/s).
+    pub fn propagate(&mut self, acc: &Vector3<f64>, gyro: &Vector3<f64>, dt: f64) {
+        let w = gyro - self.gyro_bias;
+        let f = acc - self.acc_bias;
+        self.q_nb *= UnitQuaternion::from_scaled_axis(w * dt);
+        let r = *self.q_nb.to_rotation_matrix().matrix();
+        let f_n = r * f;
+        let a = f_n + self.gravity_n;
+        self.pos += self.vel * dt + a * (0.5 * dt * dt);
+        self.vel += a * dt;
+
+        // F = I + dt·Fc with Fc blocks: δṗ = δv, δv̇ = −[f_n]×δθ − R δb_a, δθ̇ = −R δb_g.
+        // P ← F P Fᵀ computed block-wise (the dense product is ~10× the work).
+        let a_th = skew(&f_n) * (-dt);
+        let b = r * (-dt);
+        let pm = &mut self.cov;
+        let r0 = pm.fixed_rows::<3>(P) + pm.fixed_rows::<3>(V) * dt;
+        pm.fixed_rows_mut::<3>(P).copy_from(&r0);
+        let r1 = pm.fixed_rows::<3>(V) + a_th * pm.fixed_rows::<3>(TH) + b * pm.fixed_rows::<3>(BA);
+        pm.fixed_rows_mut::<3>(V).copy_from(&r1);
+        let r2 = pm.fixed_rows::<3>(TH) + b * pm.fixed_rows::<3>(BG);
+        pm.fixed_rows_mut::<3>(TH).copy_from(&r2);
+        let c0 = pm.fixed_columns::<3>(P) + pm.fixed_columns::<3>(V) * dt;
+        pm.fixed_columns_mut::<3>(P).copy_from(&c0);
+        let c1 = pm.fixed_columns::<3>(V)
+            + pm.fixed_columns::<3>(TH) * a_th.transpose()
+            + pm.fixed_columns::<3>(BA) * b.transpose();
+        pm.fixed_columns_mut::<3>(V).copy_from(&c1);
+        let c2 = pm.fixed_columns::<3>(TH) + pm.fixed_columns::<3>(BG) * b.transpose();
+        pm.fixed_columns_mut::<3>(TH).copy_from(&c2);
+
+        let c = &self.cfg;
+        let q = [
+            (V, c.acc_noise * c.acc_noise * dt),
+            (TH, c.gyro_noise * c.gyro_noise * dt),
+            (BA, c.acc_bias_walk * c.acc_bias_walk * dt),
+            (BG, c.gyro_bias_walk * c.gyro_bias_walk * dt),
+        ];
+        for (o, v) in q {
+            for i in 0..3 {
+                pm[(o + i, o + i)] += v;
+            }
+        }
+    }
+
+    /// Adds the uncertainty of `dt` seconds without inertial data (a long gap in the
+    /// recording): velocity and attitude grow as their noise densities integrate, and the
+    /// velocity additionally by `vel_std` (m/s) because the motion during the gap is unknown.
+    pub fn inflate_for_gap(&mut self, dt: f64, vel_std: f64) {
+        let c = self.cfg;
+        for i in 0..3 {
+            self.cov[(P + i, P + i)] += (vel_std * dt) * (vel_std * dt);
+            self.cov[(V + i, V + i)] += c.acc_noise * c.acc_noise * dt + vel_std * vel_std;
+            self.cov[(TH + i, TH + i)] += c.gyro_noise * c.gyro_noise * dt;
+        }
+    }
+
+    /// Update with a measurement y = δx[o..o+3] + noise of variance `var` (per axis).
+    fn update3(&mut self, o: usize, y: Vector3<f64>, var: f64) {
+        let s = self.cov.fixed_view::<3, 3>(o, o) + Matrix3::identity() * var;
+        let Some(s_inv) = s.try_inverse() else {
+            return;
+        };
+        let pht: SMatrix<f64, 15, 3> = self.cov.fixed_columns::<3>(o).into_owned();
+        let k = pht * s_inv;
+        let dx = k * y;
+        self.cov -= k * pht.transpose();
+        self.symmetrise();
+        self.inject(&dx);
+    }
+
+    /// Update with a scalar measurement y = δx[i] + noise of variance `var`.
+    fn update1(&mut self, i: usize, y: f64, var: f64) {
+        let s = self.cov[(i, i)] + var;
+        if s <= 0.0 {
+            return;
+        }
+        let pht: Err15 = self.cov.column(i).into_owned();
+        let k = pht / s;
+        self.cov -= k * pht.transpose();
+        self.symmetrise();
+        self.inject(&(k * y));
+    }
+
+    fn symmetrise(&mut self) {
+        for i in 0..15 {
+            for j in 0..i {
+                let m = 0.5 * (self.cov[(i, j)] + self.cov[(j, i)]);
+                self.cov[(i, j)] = m;
+                self.cov[(j, i)] = m;
+            }
+        }
+    }
+
+    fn inject(&mut self, dx: &Err15) {
+        self.pos += dx.fixed_rows::<3>(P);
+        self.vel += dx.fixed_rows::<3>(V);
+        let dth: Vector3<f64> = dx.fixed_rows::<3>(TH).into_owned();
+        self.q_nb = UnitQuaternion::from_scaled_axis(dth) * self.q_nb;
+        self.acc_bias += dx.fixed_rows::<3>(BA);
+        self.gyro_bias += dx.fixed_rows::<3>(BG);
+    }
+
+    /// Zero-velocity update: the foot is at rest.
+    pub fn zupt(&mut self) {
+        let var = self.cfg.zupt_std * self.cfg.zupt_std;
+        self.update3(V, -self.vel, var);
+    }
+
+    /// Zero-angular-rate update with the raw gyro sample `gyro` (rad/s), if enabled.
+    pub fn zaru(&mut self, gyro: &Vector3<f64>) {
+        if let Some(std) = self.cfg.zaru_std {
+            // At rest ω_true = 0, so the bias-corrected rate ω − b̂ equals δb_g = b_true − b̂.
+            self.update3(BG, gyro - self.gyro_bias, std * std);
+        }
+    }
+
+    /// Magnetometer heading update with field `mag` (µT), if enabled, a reference is set and
+    /// the field passes the disturbance test. Returns whether the update was applied.
+    pub fn mag_heading(&mut self, mag: &Vector3<f64>) -> bool {
+        let (Some(cfg), Some(r)) = (self.cfg.mag, self.mag_ref) else {
+            return false;
+        };
+        if !r.undisturbed(mag, &self.q_nb, &cfg) {
+            return false;
+        }
+        let y = r.heading_residual(mag, &self.q_nb);
+        self.update1(TH + 2, y, cfg.heading_std * cfg.heading_std);
+        true
+    }
+}

@@ -1,0 +1,390 @@
+//! Offline driver: checks a recording, aligns, detects stance and runs a filter over it.
+
+use crate::align;
+use crate::detect::{self, Detector};
+use crate::eskf::{Eskf, EskfConfig};
+use crate::mag::MagReference;
+use crate::paper::{PaperConfig, PaperFilter};
+use crate::{Error, ImuSample, NavState, STANDARD_GRAVITY};
+use nalgebra::Vector3;
+
+/// Which filter to run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Filter {
+    /// The paper's orientation KF with ZUPT velocity reset.
+    Paper(PaperConfig),
+    /// The 15-state zero-velocity-aided error-state EKF.
+    Eskf(EskfConfig),
+}
+
+/// Where the gravity magnitude comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gravity {
+    /// A fixed value (m/s²).
+    Fixed(f64),
+    /// The norm of the mean specific force over the alignment window, which absorbs an
+    /// accelerometer scale error along gravity. Falls back to standard gravity if that norm is
+    /// more than 5 % away from it (the start was not at rest).
+    FromRest,
+}
+
+/// Everything that configures a tracking run. `Default` is the published configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackConfig {
+    /// The filter.
+    pub filter: Filter,
+    /// The stance detector.
+    pub detector: Detector,
+    /// Initial alignment window (s) at the start of the recording, assumed at rest.
+    pub align_window: f64,
+    /// Gravity magnitude.
+    pub gravity: Gravity,
+    /// A time step longer than this (s) is a gap: inertial data are missing, so the state is
+    /// held and its uncertainty grown instead of integrating a stale sample over it.
+    pub max_step: f64,
+    /// Start the gyro-bias estimate at the mean angular rate over the initial rest (the
+    /// leading run of stance samples, if at least `min_rest` long; at most 10 s are used). Off
+    /// by default: on the PyShoe trials (a well-calibrated sensor) it raised the mean ARMSE-2D
+    /// from 0.084 to 0.094 m; worth it for an uncalibrated gyro with a large turn-on bias.
+    pub gyro_bias_from_rest: bool,
+    /// Shortest initial rest (s) that `gyro_bias_from_rest` accepts.
+    pub min_rest: f64,
+}
+
+impl Default for TrackConfig {
+    fn default() -> Self {
+        Self {
+            filter: Filter::Eskf(EskfConfig::default()),
+            detector: Detector::default(),
+            align_window: 0.1,
+            gravity: Gravity::FromRest,
+            max_step: 0.05,
+            gyro_bias_from_rest: false,
+            min_rest: 1.0,
+        }
+    }
+}
+
+impl TrackConfig {
+    /// The paper's configuration: its filter with its gyro-norm stance detector.
+    pub fn paper() -> Self {
+        Self {
+            filter: Filter::Paper(PaperConfig::default()),
+            detector: Detector::paper_default(),
+            ..Self::default()
+        }
+    }
+}
+
+/// What the run found in the input besides the trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackReport {
+    /// Nominal sample rate (Hz) = 1 / median time step.
+    pub rate_hz: f64,
+    /// Gravity magnitude used (m/s²).
+    pub gravity: f64,
+    /// Steps longer than `max_step` (gaps).
+    pub gaps: usize,
+    /// Total time spent in gaps (s).
+    pub gap_time: f64,
+    /// Rows that exactly repeat the previous one (same time and values) and were skipped.
+    pub duplicates: usize,
+    /// Fraction of samples flagged as stance.
+    pub stance_fraction: f64,
+}
+
+/// A tracked trajectory: one state per input sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// States, one per input sample, in input order.
+    pub states: Vec<NavState>,
+    /// Stance flags, one per input sample.
+    pub stance: Vec<bool>,
+    /// Run summary.
+    pub report: TrackReport,
+}
+
+/// Checks that every value is finite and time strictly increases (exact repeated rows are
+/// tolerated). Returns the number of exact repeats.
+pub fn validate(samples: &[ImuSample]) -> Result<usize, Error> {
+    if samples.is_empty() {
+        return Err(Error::Empty);
+    }
+    let mut dups = 0;
+    for (i, s) in samples.iter().enumerate() {
+        let mut fields: [(&'static str, f64); 10] = [
+            ("t", s.t),
+            ("ax", s.acc.x),
+            ("ay", s.acc.y),
+            ("az", s.acc.z),
+            ("gx", s.gyro.x),
+            ("gy", s.gyro.y),
+            ("gz", s.gyro.z),
+            ("mx", 0.0),
+            ("my", 0.0),
+            ("mz", 0.0),
+        ];
+        if let Some(m) = s.mag {
+            fields[7].1 = m.x;
+            fields[8].1 = m.y;
+            fields[9].1 = m.z;
+        }
+        for (field, value) in fields {
+            if !value.is_finite() {
+                return Err(Error::NonFinite {
+                    index: i,
+                    field,
+                    value,
+                });
+            }
+        }
+        if i > 0 {
+            let prev = &samples[i - 1];
+            if s.t <= prev.t {
+                if s == prev {
+                    dups += 1;
+                } else {
+                    return Err(Error::NonIncreasingTime {
+                        index: i,
+                        t_prev: prev.t,
+                        t: s.t,
+                    });
+                }
+            }
+        }
+    }
+    Ok(dups)
+}
+
+/// Nominal sample rate (Hz) from the median positive time step.
+pub fn nominal_rate(samples: &[ImuSample]) -> Option<f64> {
+    let mut dts: Vec<f64> = samples
+        .windows(2)
+        .map(|w| w[1].t - w[0].t)
+        .filter(|d| *d > 0.0)
+        .collect();
+    if dts.is_empty() {
+        return None;
+    }
+    let mid = dts.len() / 2;
+    let (_, m, _) = dts.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(1.0 / *m)
+}
+
+/// What the set-up stage found: rate, gravity, initial attitude and magnetic reference.
+struct Prepared {
+    duplicates: usize,
+    rate_hz: f64,
+    gravity: f64,
+    q0: nalgebra::UnitQuaternion<f64>,
+    mag_ref: Option<MagReference>,
+}
+
+fn prepare(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Prepared, Error> {
+    let duplicates = validate(samples)?;
+    if !(cfg.max_step > 0.0 && cfg.align_window > 0.0) {
+        return Err(Error::Config(format!(
+            "max_step and align_window must be > 0 (got {} and {})",
+            cfg.max_step, cfg.align_window
+        )));
+    }
+    // A single sample has no time step: any positive rate gives the same (trivial) result.
+    let rate_hz = nominal_rate(samples).unwrap_or(1.0);
+    let n_align = detect::window_samples(cfg.align_window, rate_hz);
+    let acc0 = align::mean_of(samples.iter().map(|s| &s.acc), n_align);
+    let q0 = align::from_gravity(&acc0)
+        .ok_or_else(|| Error::Config("initial specific force is zero".into()))?;
+    let gravity = match cfg.gravity {
+        Gravity::Fixed(g) if g.is_finite() && g > 0.0 => g,
+        Gravity::Fixed(g) => return Err(Error::Config(format!("gravity must be > 0, got {g}"))),
+        Gravity::FromRest => {
+            let g = acc0.norm();
+            if (g / STANDARD_GRAVITY - 1.0).abs() <= 0.05 {
+                g
+            } else {
+                STANDARD_GRAVITY
+            }
+        }
+    };
+    let mut m_sum = Vector3::zeros();
+    let mut m_n = 0usize;
+    for m in samples.iter().take(n_align).filter_map(|s| s.mag.as_ref()) {
+        m_sum += m;
+        m_n += 1;
+    }
+    let mag_ref = if m_n > 0 {
+        MagReference::new(&(m_sum / m_n as f64), &q0)
+    } else {
+        None
+    };
+    Ok(Prepared {
+        duplicates,
+        rate_hz,
+        gravity,
+        q0,
+        mag_ref,
+    })
+}
+
+/// Runs the configured detector and filter over `samples` (validated first).
+pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
+    let prep = prepare(samples, cfg)?;
+    let mut stance = Vec::with_capacity(samples.len());
+    detect::detect(samples, prep.rate_hz, prep.gravity, &cfg.detector, &mut stance)?;
+    Ok(run(samples, cfg, &prep, stance))
+}
+
+/// Like [`track`] but with stance flags computed elsewhere (one per sample; `cfg.detector` is
+/// ignored). Used to evaluate detectors without re-running them.
+pub fn track_with_stance(
+    samples: &[ImuSample],
+    cfg: &TrackConfig,
+    stance: Vec<bool>,
+) -> Result<Track, Error> {
+    let prep = prepare(samples, cfg)?;
+    if stance.len() != samples.len() {
+        return Err(Error::Config(format!(
+            "{} stance flags for {} samples",
+            stance.len(),
+            samples.len()
+        )));
+    }
+    Ok(run(samples, cfg, &prep, stance))
+}
+
+/// Nominal rate (Hz) and gravity (m/s²) that [`track`] would use for `samples`, e.g. to compute
+/// detector statistics the same way.
+pub fn rate_and_gravity(samples: &[ImuSample], cfg: &TrackConfig) -> Result<(f64, f64), Error> {
+    let p = prepare(samples, cfg)?;
+    Ok((p.rate_hz, p.gravity))
+}
+
+fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bool>) -> Track {
+    let mut states = Vec::with_capacity(samples.len());
+    let mut gaps = 0usize;
+    let mut gap_time = 0.0;
+    let mut step = Stepper::new(&cfg.filter, prep.q0, prep.gravity, prep.mag_ref);
+    if cfg.gyro_bias_from_rest {
+        let max_n = detect::window_samples(10.0, prep.rate_hz);
+        let rest = stance.iter().take(max_n).take_while(|&&b| b).count();
+        if rest as f64 >= cfg.min_rest * prep.rate_hz {
+            let b = align::mean_of(samples.iter().map(|s| &s.gyro), rest);
+            step.set_gyro_bias(b);
+        }
+    }
+    for (k, s) in samples.iter().enumerate() {
+        if k > 0 {
+            let dt = s.t - samples[k - 1].t;
+            if dt <= 0.0 {
+                // Exact duplicate (validated): same state as its twin.
+                if let Some(&last) = states.last() {
+                    states.push(last);
+                }
+                continue;
+            }
+            if dt > cfg.max_step {
+                gaps += 1;
+                gap_time += dt;
+                step.gap(dt);
+            } else {
+                step.propagate(s, dt);
+            }
+        }
+        if stance[k] {
+            step.zupt(s);
+        }
+        states.push(step.state(s.t, stance[k]));
+    }
+    let stance_fraction = stance.iter().filter(|&&b| b).count() as f64 / samples.len() as f64;
+    Track {
+        states,
+        stance,
+        report: TrackReport {
+            rate_hz: prep.rate_hz,
+            gravity: prep.gravity,
+            gaps,
+            gap_time,
+            duplicates: prep.duplicates,
+            stance_fraction,
+        },
+    }
+}
+
+/// Either filter behind one per-sample interface.
+enum Stepper {
+    Paper(PaperFilter),
+    Eskf(Box<Eskf>),
+}
+
+impl Stepper {
+    fn new(
+        f: &Filter,
+        q0: nalgebra::UnitQuaternion<f64>,
+        g: f64,
+        mag_ref: Option<MagReference>,
+    ) -> Self {
+        match f {
+            Filter::Paper(c) => {
+                let mut p = PaperFilter::new(q0, g, *c);
+                p.set_mag_reference(mag_ref);
+                Stepper::Paper(p)
+            }
+            Filter::Eskf(c) => {
+                let mut e = Eskf::new(q0, g, *c);
+                e.set_mag_reference(mag_ref);
+                Stepper::Eskf(Box::new(e))
+            }
+        }
+    }
+
+    fn propagate(&mut self, s: &ImuSample, dt: f64) {
+        match self {
+            Stepper::Paper(p) => p.step(&s.acc, &s.gyro, s.mag.as_ref(), dt),
+            Stepper::Eskf(e) => {
+                e.propagate(&s.acc, &s.gyro, dt);
+                if let Some(m) = &s.mag {
+                    e.mag_heading(m);
+                }
+            }
+        }
+    }
+
+    fn set_gyro_bias(&mut self, b: Vector3<f64>) {
+        match self {
+            Stepper::Paper(p) => p.set_gyro_bias(b),
+            Stepper::Eskf(e) => e.set_gyro_bias(b),
+        }
+    }
+
+    /// Motion during a gap is unknown: hold the state (the next ZUPT resets velocity).
+    fn gap(&mut self, dt: f64) {
+        match self {
+            Stepper::Paper(_) => {}
+            Stepper::Eskf(e) => e.inflate_for_gap(dt, 1.0),
+        }
+    }
+
+    fn zupt(&mut self, s: &ImuSample) {
+        match self {
+            Stepper::Paper(p) => p.zupt(),
+            Stepper::Eskf(e) => {
+                e.zupt();
+                e.zaru(&s.gyro);
+            }
+        }
+    }
+
+    fn state(&self, t: f64, stance: bool) -> NavState {
+        let (pos, vel, q_nb) = match self {
+            Stepper::Paper(p) => (p.pos, p.vel, p.q_nb),
+            Stepper::Eskf(e) => (e.pos, e.vel, e.q_nb),
+        };
+        NavState {
+            t,
+            pos,
+            vel,
+            q_nb,
+            stance,
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! MCAP recordings (docs/mcap.md): the durable recorder the daemon writes, a reader that tolerates
+//! files cut short by a crash, and the `info` / `doctor` / `recover` inspections.
+//!
+//! Owns: channel layout and encodings (raw USB bytes, ROS 2 CDR messages, JSON link statistics),
+//! metadata records, chunking and flush policy, tolerant linear reading. Must not know: the wire
+//! protocol's meaning (the raw channel is opaque bytes; decoding is `pipeline`'s job), sensors,
+//! calibration maths.
+//!
+//! Files are written with the `mcap` crate (chunked, zstd) and read back with its sans-IO linear
+//! reader, one chunk at a time behind our own record scanner so that a truncated tail, a corrupt
+//! chunk or garbage between chunks loses only the data it covers.
+
+mod inspect;
+mod read;
+pub mod ros2;
+mod scan;
+mod writer;
+
+use std::path::PathBuf;
+
+pub use inspect::{
+    ChannelInfo, DoctorOptions, DoctorReport, Info, RecoverReport, doctor, info, recover,
+};
+pub use read::{RawRecording, for_each_raw, read_raw};
+pub use scan::{
+    CompressionStats, Issue, MAX_ISSUES, Place, ScanStats, Section, Severity, scan, scan_reader,
+};
+pub use writer::{Recorder, RecorderOptions, RecorderStats, SessionInfo, TempSensor};
+
+/// Topic of the receiver's USB bytes, exactly as read (COBS frames, 0x00-terminated).
+pub const TOPIC_RAW: &str = "/usb/raw";
+/// Message encoding of [`TOPIC_RAW`] (schema-less).
+pub const RAW_ENCODING: &str = "application/octet-stream";
+/// Topic of the link statistics (JSON).
+pub const TOPIC_LINK_STATS: &str = "/link/stats";
+/// Name of the session metadata record.
+pub const META_SESSION: &str = "session";
+/// Name of the calibration metadata record (key `toml` holds the file text).
+pub const META_CALIBRATION: &str = "calibration";
+/// Prefix of the per-device metadata records (`device/<addr>`).
+pub const META_DEVICE_PREFIX: &str = "device/";
+
+/// The per-device topic `/imu/<addr>/<leaf>`.
+pub fn device_topic(address: u8, leaf: &str) -> String {
+    format!("/imu/{address}/{leaf}")
+}
+
+/// Largest record (or decompressed chunk) the reader accepts, bytes. Bounds memory on hostile
+/// input; our writer's chunks are [`RecorderOptions::default`]'s 128 KiB.
+pub const RECORD_LIMIT: u64 = 128 << 20;
+
+/// What went wrong with an MCAP recording.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// Opening, reading or writing the file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The `mcap` writer reported an error (write failures included).
+    #[error("{}: MCAP write failed: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The writer's error.
+        source: mcap::McapError,
+    },
+    /// The file is not MCAP at all (no magic), so nothing can be read from it.
+    #[error("{}: not an MCAP file: {what}", path.display())]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+        /// What was found instead.
+        what: String,
+    },
+    /// A message could not be CDR-encoded.
+    #[error("CDR encoding of {what} failed: {source}")]
+    Cdr {
+        /// Which message.
+        what: &'static str,
+        /// The encoder's error.
+        source: cdr::Error,
+    },
+    /// A JSON message could not be serialised.
+    #[error("JSON encoding of {what} failed: {source}")]
+    Json {
+        /// Which message.
+        what: &'static str,
+        /// The encoder's error.
+        source: serde_json::Error,
+    },
+    /// The recorder was already finished (or failed earlier and refuses further writes).
+    #[error("{}: recorder is finished; nothing more can be written", path.display())]
+    Finished {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// Result of this module.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,500 @@
+//! The durable MCAP recorder: small zstd chunks, closed at least once per second of log time, so
+//! a writer killed with `kill -9` loses at most about the last second.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Compression, WriteOptions, Writer};
+use serde::Serialize;
+
+use super::ros2::{self, MsgType};
+use super::{
+    Error, META_CALIBRATION, META_DEVICE_PREFIX, META_SESSION, RAW_ENCODING, Result,
+    TOPIC_LINK_STATS, TOPIC_RAW, device_topic,
+};
+
+/// Settings of a [`Recorder`].
+#[derive(Debug, Clone)]
+pub struct RecorderOptions {
+    /// Target uncompressed chunk size, bytes. A chunk is closed when it reaches this size.
+    pub chunk_size: u64,
+    /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
+    /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
+    pub flush_interval_ns: u64,
+    /// zstd level (0 = zstd's default, 3).
+    pub compression_level: u32,
+}
+
+impl Default for RecorderOptions {
+    fn default() -> Self {
+        Self {
+            chunk_size: 128 * 1024,
+            flush_interval_ns: 1_000_000_000,
+            compression_level: 0,
+        }
+    }
+}
+
+/// What the `session` metadata record says about a recording.
+#[derive(Debug, Clone)]
+pub struct SessionInfo {
+    /// Wall-clock time the session started (written as ISO 8601 UTC and as Unix ns).
+    pub start: SystemTime,
+    /// Host name of the machine recording.
+    pub host: String,
+    /// Software and version, e.g. `microimu-basestation 0.1.0`.
+    pub software: String,
+    /// Where the bytes come from, e.g. `serial:/dev/ttyACM0` or `sim:walk`.
+    pub source: String,
+    /// Anything else worth keeping (command line, …).
+    pub extra: BTreeMap<String, String>,
+}
+
+impl SessionInfo {
+    /// A session starting now on this host, recording from `source`.
+    pub fn now(software: impl Into<String>, source: impl Into<String>) -> Self {
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .ok()
+            .or_else(|| std::env::var("HOSTNAME").ok())
+            .map(|h| h.trim().to_string())
+            .filter(|h| !h.is_empty())
+            .unwrap_or_else(|| "unknown".into());
+        Self {
+            start: SystemTime::now(),
+            host,
+            software: software.into(),
+            source: source.into(),
+            extra: BTreeMap::new(),
+        }
+    }
+
+    fn to_metadata(&self) -> BTreeMap<String, String> {
+        let mut m = self.extra.clone();
+        let unix_ns = self
+            .start
+            .duration_since(SystemTime::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos());
+        m.insert(
+            "start_time".into(),
+            humantime::format_rfc3339_nanos(self.start).to_string(),
+        );
+        m.insert("start_unix_ns".into(), unix_ns.to_string());
+        m.insert("host".into(), self.host.clone());
+        m.insert("software".into(), self.software.clone());
+        m.insert("source".into(), self.source.clone());
+        m.insert(
+            "recording_format".into(),
+            "microimu MCAP v1 (docs/mcap.md)".into(),
+        );
+        m
+    }
+}
+
+/// Which temperature a [`Recorder::write_temperature`] message carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum TempSensor {
+    /// The CC430 diode (`/imu/<addr>/temperature`), the one the paper compensates with.
+    Mcu,
+    /// The ITG3200 die (`/imu/<addr>/temperature_gyro`).
+    Gyro,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    Imu,
+    Mag,
+    Temp(TempSensor),
+    Pose,
+}
+
+impl Kind {
+    fn leaf(self) -> &'static str {
+        match self {
+            Kind::Imu => "imu",
+            Kind::Mag => "mag",
+            Kind::Temp(TempSensor::Mcu) => "temperature",
+            Kind::Temp(TempSensor::Gyro) => "temperature_gyro",
+            Kind::Pose => "pose",
+        }
+    }
+
+    fn msg_type(self) -> MsgType {
+        match self {
+            Kind::Imu => ros2::IMU,
+            Kind::Mag => ros2::MAGNETIC_FIELD,
+            Kind::Temp(_) => ros2::TEMPERATURE,
+            Kind::Pose => ros2::POSE_STAMPED,
+        }
+    }
+}
+
+/// Counters of a [`Recorder`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RecorderStats {
+    /// Messages written (all channels).
+    pub messages: u64,
+    /// Bytes written to the raw USB channel.
+    pub raw_bytes: u64,
+    /// Flushes done (timer, explicit and metadata-triggered).
+    pub flushes: u64,
+}
+
+/// Writes one MCAP recording. See docs/mcap.md for the channels.
+///
+/// Log times are host receive times in ns since the Unix epoch. Call [`Recorder::finish`] at the
+/// end; dropping an unfinished recorder finishes it as a fallback and prints any error to stderr.
+pub struct Recorder<W: Write + Seek = BufWriter<File>> {
+    path: PathBuf,
+    writer: Option<Writer<W>>,
+    opts: RecorderOptions,
+    raw_channel: u16,
+    raw_sequence: u32,
+    stats_channel: Option<u16>,
+    stats_sequence: u32,
+    schemas: BTreeMap<&'static str, u16>,
+    channels: BTreeMap<(u8, Kind), u16>,
+    buf: Vec<u8>,
+    last_flush_ns: Option<u64>,
+    stats: RecorderStats,
+}
+
+impl Recorder<BufWriter<File>> {
+    /// Creates (truncates) `path` and writes the session metadata.
+    pub fn create(path: &Path, session: &SessionInfo, opts: RecorderOptions) -> Result<Self> {
+        let file = File::create(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::new(BufWriter::new(file), path, session, opts)
+    }
+}
+
+impl<W: Write + Seek> Recorder<W> {
+    /// A recorder on any seekable sink; `name` is used in error messages.
+    pub fn new(sink: W, name: &Path, session: &SessionInfo, opts: RecorderOptions) -> Result<Self> {
+        let path = name.to_path_buf();
+        let wrap = |source| Error::Write {
+            path: path.clone(),
+            source,
+        };
+        let mut writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .compression_level(opts.compression_level)
+            // Chunks are small: a compression thread pool would cost more than it saves.
+            .compression_threads(0)
+            .chunk_size(Some(opts.chunk_size))
+            .library(format!(
+                "microimu-recording/{} ({})",
+                env!("CARGO_PKG_VERSION"),
+                mcap::LIBRARY_IDENTIFIER
+            ))
+            .create(sink)
+            .map_err(wrap)?;
+        writer
+            .write_metadata(&Metadata {
+                name: META_SESSION.into(),
+                metadata: session.to_metadata(),
+            })
+            .map_err(wrap)?;
+        let raw_meta = BTreeMap::from([
+            (
+                "content".to_string(),
+                "receiver USB bytes as read: COBS frames, each ended by 0x00 (docs/protocol)"
+                    .to_string(),
+            ),
+            ("protocol_version".to_string(), "1".to_string()),
+        ]);
+        let raw_channel = writer
+            .add_channel(0, TOPIC_RAW, RAW_ENCODING, &raw_meta)
+            .map_err(wrap)?;
+        Ok(Self {
+            path,
+            writer: Some(writer),
+            opts,
+            raw_channel,
+            raw_sequence: 0,
+            stats_channel: None,
+            stats_sequence: 0,
+            schemas: BTreeMap::new(),
+            channels: BTreeMap::new(),
+            buf: Vec::with_capacity(512),
+            last_flush_ns: None,
+            stats: RecorderStats::default(),
+        })
+    }
+
+    fn err(&self, source: mcap::McapError) -> Error {
+        Error::Write {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn writer(&mut self) -> Result<&mut Writer<W>> {
+        match self.writer.as_mut() {
+            Some(w) => Ok(w),
+            None => Err(Error::Finished {
+                path: self.path.clone(),
+            }),
+        }
+    }
+
+    /// Records bytes read from the receiver, exactly as they arrived (any chunking), at host
+    /// receive time `log_ns`.
+    pub fn write_raw(&mut self, log_ns: u64, bytes: &[u8]) -> Result<()> {
+        let header = MessageHeader {
+            channel_id: self.raw_channel,
+            sequence: self.raw_sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.raw_sequence = self.raw_sequence.wrapping_add(1);
+        self.stats.raw_bytes += bytes.len() as u64;
+        self.put(&header, Some(bytes))
+    }
+
+    /// Writes one message from `self.buf` (or `data`) and applies the flush timer.
+    fn put(&mut self, header: &MessageHeader, data: Option<&[u8]>) -> Result<()> {
+        let w = match self.writer.as_mut() {
+            Some(w) => w,
+            None => {
+                return Err(Error::Finished {
+                    path: self.path.clone(),
+                });
+            }
+        };
+        let res = w.write_to_known_channel(header, data.unwrap_or(&self.buf));
+        res.map_err(|e| self.err(e))?;
+        self.stats.messages += 1;
+        self.maybe_flush(header.log_time)?;
+        Ok(())
+    }
+
+    /// Closes the open chunk and flushes the file when `now_ns` (log time) is at least the flush
+    /// interval after the last flush. Call it from an idle timer so a quiet source is still
+    /// flushed; writes call it themselves. Returns whether it flushed.
+    pub fn maybe_flush(&mut self, now_ns: u64) -> Result<bool> {
+        match self.last_flush_ns {
+            None => {
+                self.last_flush_ns = Some(now_ns);
+                Ok(false)
+            }
+            Some(last) if now_ns.saturating_sub(last) >= self.opts.flush_interval_ns => {
+                self.flush()?;
+                self.last_flush_ns = Some(now_ns);
+                Ok(true)
+            }
+            Some(_) => Ok(false),
+        }
+    }
+
+    /// Closes the open chunk and flushes everything to the OS now.
+    pub fn flush(&mut self) -> Result<()> {
+        let res = self.writer()?.flush();
+        res.map_err(|e| self.err(e))?;
+        self.stats.flushes += 1;
+        Ok(())
+    }
+
+    fn device_channel(&mut self, address: u8, kind: Kind) -> Result<u16> {
+        if let Some(&id) = self.channels.get(&(address, kind)) {
+            return Ok(id);
+        }
+        let t = kind.msg_type();
+        let schema_id = match self.schemas.get(t.name) {
+            Some(&id) => id,
+            None => {
+                let res = self
+                    .writer()?
+                    .add_schema(t.name, "ros2msg", t.schema_text().as_bytes());
+                let id = res.map_err(|e| self.err(e))?;
+                self.schemas.insert(t.name, id);
+                id
+            }
+        };
+        let topic = device_topic(address, kind.leaf());
+        let meta = BTreeMap::from([("device".to_string(), address.to_string())]);
+        let res = self
+            .writer()?
+            .add_channel(schema_id, &topic, "cdr", &meta);
+        let id = res.map_err(|e| self.err(e))?;
+        self.channels.insert((address, kind), id);
+        Ok(id)
+    }
+
+    fn write_ros<T: Serialize>(
+        &mut self,
+        address: u8,
+        kind: Kind,
+        log_ns: u64,
+        sequence: u32,
+        msg: &T,
+    ) -> Result<()> {
+        let channel_id = self.device_channel(address, kind)?;
+        ros2::encode(msg, &mut self.buf).map_err(|source| Error::Cdr {
+            what: kind.msg_type().name,
+            source,
+        })?;
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.put(&header, None)
+    }
+
+    /// Records an IMU sample of device `address` on `/imu/<addr>/imu`. `sequence` is the radio
+    /// packet counter of the packet that carried it.
+    pub fn write_imu(
+        &mut self,
+        address: u8,
+        log_ns: u64,
+        sequence: u32,
+        msg: &ros2::Imu,
+    ) -> Result<()> {
+        self.write_ros(address, Kind::Imu, log_ns, sequence, msg)
+    }
+
+    /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
+    pub fn write_mag(
+        &mut self,
+        address: u8,
+        log_ns: u64,
+        sequence: u32,
+        msg: &ros2::MagneticField,
+    ) -> Result<()> {
+        self.write_ros(address, Kind::Mag, log_ns, sequence, msg)
+    }
+
+    /// Records a temperature (°C) on `/imu/<addr>/temperature` or `…/temperature_gyro`.
+    pub fn write_temperature(
+        &mut self,
+        address: u8,
+        sensor: TempSensor,
+        log_ns: u64,
+        sequence: u32,
+        msg: &ros2::Temperature,
+    ) -> Result<()> {
+        self.write_ros(address, Kind::Temp(sensor), log_ns, sequence, msg)
+    }
+
+    /// Records a trajectory point (m) on `/imu/<addr>/pose`.
+    pub fn write_pose(
+        &mut self,
+        address: u8,
+        log_ns: u64,
+        sequence: u32,
+        msg: &ros2::PoseStamped,
+    ) -> Result<()> {
+        self.write_ros(address, Kind::Pose, log_ns, sequence, msg)
+    }
+
+    /// Records link statistics (any JSON object of counters) on `/link/stats`.
+    pub fn write_link_stats<T: Serialize>(&mut self, log_ns: u64, stats: &T) -> Result<()> {
+        let channel_id = match self.stats_channel {
+            Some(id) => id,
+            None => {
+                let schema = br#"{"title":"microimu link statistics","description":"counters since the start of the session: packets received, CRC-rejected and lost, stream decoder counters","type":"object"}"#;
+                let res = self
+                    .writer()?
+                    .add_schema("microimu.LinkStats", "jsonschema", schema);
+                let sid = res.map_err(|e| self.err(e))?;
+                let res = self
+                    .writer()?
+                    .add_channel(sid, TOPIC_LINK_STATS, "json", &BTreeMap::new());
+                let id = res.map_err(|e| self.err(e))?;
+                self.stats_channel = Some(id);
+                id
+            }
+        };
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, stats).map_err(|source| Error::Json {
+            what: "link statistics",
+            source,
+        })?;
+        let header = MessageHeader {
+            channel_id,
+            sequence: self.stats_sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.stats_sequence = self.stats_sequence.wrapping_add(1);
+        self.put(&header, None)
+    }
+
+    /// Writes a metadata record (closes the open chunk, like every metadata write).
+    pub fn write_metadata(&mut self, name: &str, metadata: BTreeMap<String, String>) -> Result<()> {
+        let record = Metadata {
+            name: name.to_string(),
+            metadata,
+        };
+        let res = self.writer()?.write_metadata(&record);
+        res.map_err(|e| self.err(e))?;
+        self.stats.flushes += 1;
+        Ok(())
+    }
+
+    /// Writes the `device/<addr>` metadata record (firmware version, configuration, …).
+    pub fn write_device_info(
+        &mut self,
+        address: u8,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<()> {
+        self.write_metadata(&format!("{META_DEVICE_PREFIX}{address}"), metadata)
+    }
+
+    /// Writes the `calibration` metadata record: the TOML text applied, and where it came from.
+    pub fn write_calibration(&mut self, toml_text: &str, source: Option<&str>) -> Result<()> {
+        let mut m = BTreeMap::from([("toml".to_string(), toml_text.to_string())]);
+        if let Some(s) = source {
+            m.insert("source".into(), s.to_string());
+        }
+        self.write_metadata(META_CALIBRATION, m)
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> &RecorderStats {
+        &self.stats
+    }
+
+    /// Writes the summary and footer and flushes: the file is complete and indexed. Returns the
+    /// sink (e.g. to `sync_all` the file).
+    pub fn finish(mut self) -> Result<(W, RecorderStats)> {
+        let Some(mut w) = self.writer.take() else {
+            return Err(Error::Finished {
+                path: self.path.clone(),
+            });
+        };
+        w.finish().map_err(|e| self.err(e))?;
+        let mut sink = w.into_inner();
+        sink.flush().map_err(|source| Error::Io {
+            path: self.path.clone(),
+            source,
+        })?;
+        Ok((sink, self.stats.clone()))
+    }
+}
+
+impl<W: Write + Seek> Drop for Recorder<W> {
+    fn drop(&mut self) {
+        if let Some(mut w) = self.writer.take() {
+            match w.finish() {
+                Ok(_) => {
+                    let mut sink = w.into_inner();
+                    if let Err(e) = sink.flush() {
+                        eprintln!("warning: {}: flushing MCAP failed: {e}", self.path.display());
+                    }
+                }
+                Err(e) => eprintln!(
+                    "warning: {}: MCAP recorder dropped without finish(), and finishing failed: {e}",
+                    self.path.display()
+                ),
+            }
+        }
+    }
+}

@@ -1,0 +1,143 @@
+"""Reads MCAP files written by our recorder with the reference Python readers (PyPI `mcap` and
+`mcap-ros2-support`, the ROS 2 CDR decoder Foxglove's tooling uses), so the files are checked
+against an implementation that is not ours.
+
+The files come from the Rust example `crates/recording/examples/mcap_sample.rs` (its doc comment
+states the content checked here); the killed-writer case also runs `basestation mcap recover`.
+Run: `python -m pytest tests/python/test_mcap_read.py` from the repository root (needs cargo).
+"""
+
+import json
+import os
+import subprocess
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+mcap_reader = pytest.importorskip("mcap.reader")
+mcap_stream = pytest.importorskip("mcap.stream_reader")
+ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
+
+ROOT = Path(__file__).resolve().parents[2]
+T0 = 1_700_000_000_000_000_000
+
+
+def cargo(*args: str) -> subprocess.CompletedProcess:
+    # The test profile is what `cargo test --all-targets` already built, so this reuses it.
+    cmd = ["cargo", "run", "--quiet", "--profile", "test", *args]
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1800)
+
+
+def sample(path: Path, *extra: str) -> Path:
+    r = cargo("-p", "recording", "--example", "mcap_sample", "--", str(path), *extra)
+    assert r.returncode == 0, r.stderr
+    return path
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    return sample(tmp_path_factory.mktemp("mcap") / "sample.mcap")
+
+
+def decoded(path: Path):
+    with open(path, "rb") as f:
+        reader = mcap_reader.make_reader(f, decoder_factories=[ros2_decoder.DecoderFactory()])
+        for schema, channel, message, msg in reader.iter_decoded_messages(
+            topics=["/imu/7/imu", "/imu/7/mag", "/imu/7/temperature", "/imu/7/pose"]
+        ):
+            yield channel.topic, message, msg
+
+
+def test_counts_per_topic(finished):
+    with open(finished, "rb") as f:
+        reader = mcap_reader.make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None, "the finished file must have a summary section"
+        by_id = {c.id: c.topic for c in summary.channels.values()}
+        counts = {by_id[i]: n for i, n in summary.statistics.channel_message_counts.items()}
+    assert counts == {
+        "/usb/raw": 1600,
+        "/imu/7/imu": 6400,
+        "/imu/7/mag": 100,
+        "/imu/7/temperature": 100,
+        "/imu/7/pose": 40,
+        "/link/stats": 10,
+    }
+    # The index agrees with a full linear pass.
+    with open(finished, "rb") as f:
+        seen = Counter(ch.topic for _, ch, _ in mcap_reader.make_reader(f).iter_messages())
+    assert dict(seen) == counts
+
+
+def test_ros2_messages_decode_to_the_written_values(finished):
+    imu = []
+    mags, temps, poses = [], [], []
+    for topic, message, msg in decoded(finished):
+        if topic == "/imu/7/imu":
+            imu.append((message, msg))
+        elif topic == "/imu/7/mag":
+            mags.append(msg)
+        elif topic == "/imu/7/temperature":
+            temps.append(msg)
+        else:
+            poses.append(msg)
+    assert len(imu) == 6400
+    for i, (message, msg) in enumerate(imu):
+        assert msg.angular_velocity.x == pytest.approx(0.001 * i, abs=1e-12)
+        assert msg.angular_velocity.y == -0.5 and msg.angular_velocity.z == 0.25
+        assert msg.linear_acceleration.z == 9.81
+        assert msg.orientation_covariance[0] == -1.0
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        assert stamp == T0 + i * 1_562_500
+        assert msg.header.frame_id == "imu_7"
+        assert message.sequence == (i // 4) % 256
+    assert all(m.magnetic_field.x == pytest.approx(20e-6) for m in mags)
+    assert all(m.magnetic_field.z == pytest.approx(-40e-6) for m in mags)
+    assert [round(t.temperature, 6) for t in temps] == [round(25 + 0.01 * j, 6) for j in range(100)]
+    assert [p.pose.position.x for p in poses] == pytest.approx([0.1 * j for j in range(40)])
+    assert all(p.pose.orientation.w == 1.0 for p in poses)
+
+
+def test_raw_bytes_and_metadata(finished):
+    with open(finished, "rb") as f:
+        reader = mcap_reader.make_reader(f)
+        raw = [(m.log_time, m.data) for _, _, m in reader.iter_messages(topics=["/usb/raw"])]
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        stats = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/link/stats"])]
+    assert len(raw) == 1600
+    for k, (t, data) in enumerate(raw):
+        assert t == T0 + k * 6_250_000
+        assert data == bytes([k % 256, (k // 256) % 256, 0xA5])
+    assert meta["session"]["start_time"] == "2023-11-14T22:13:20.000000000Z"
+    assert meta["device/7"]["firmware_version"] == "1"
+    assert "bias_radps" in meta["calibration"]["toml"]
+    assert [s["packets_received"] for s in stats] == [160 * j for j in range(10)]
+
+
+def test_killed_writer_file_streams_and_recovers(tmp_path):
+    killed = sample(tmp_path / "killed.mcap", "--kill")
+    # No summary or footer: a streaming reader still gets every flushed message.
+    with open(killed, "rb") as f:
+        n = sum(
+            1
+            for r in mcap_stream.StreamReader(f, skip_magic=False).records
+            if type(r).__name__ == "Message"
+        )
+    assert n == 1600 + 6400 + 100 + 100 + 40 + 10
+    fixed = tmp_path / "fixed.mcap"
+    r = cargo("-p", "basestation", "--", "mcap", "recover", str(killed), "--out", str(fixed))
+    # The writer flushed before it died, so nothing was lost: exit 0, not 3.
+    assert r.returncode == 0, r.stderr
+    with open(fixed, "rb") as f:
+        reader = mcap_reader.make_reader(f)
+        assert reader.get_summary().statistics.message_count == n
+    # And truncating inside the last chunk makes recover report loss with exit code 3.
+    data = killed.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) - 200])
+    r = cargo("-p", "basestation", "--", "mcap", "recover", str(cut), "--out", str(tmp_path / "c.mcap"))
+    assert r.returncode == 3, r.stderr
+    r = cargo("-p", "basestation", "--", "mcap", "doctor", str(cut))
+    assert r.returncode == 1
+    assert "file ends inside a chunk" in r.stderr
