@@ -18,6 +18,8 @@ import pytest
 mcap_reader = pytest.importorskip("mcap.reader")
 mcap_stream = pytest.importorskip("mcap.stream_reader")
 ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
+mcap_records = pytest.importorskip("mcap.records")
+mcap_exceptions = pytest.importorskip("mcap.exceptions")
 
 ROOT = Path(__file__).resolve().parents[2]
 T0 = 1_700_000_000_000_000_000
@@ -118,12 +120,13 @@ def test_raw_bytes_and_metadata(finished):
 def test_killed_writer_file_streams_and_recovers(tmp_path):
     killed = sample(tmp_path / "killed.mcap", "--kill")
     # No summary or footer: a streaming reader still gets every flushed message.
+    n = 0
     with open(killed, "rb") as f:
-        n = sum(
-            1
-            for r in mcap_stream.StreamReader(f, skip_magic=False).records
-            if type(r).__name__ == "Message"
-        )
+        try:
+            for r in mcap_stream.StreamReader(f, skip_magic=False).records:
+                n += isinstance(r, mcap_records.Message)
+        except mcap_exceptions.EndOfFile:
+            pass  # the file has no footer: that is where the stream ends
     assert n == 1600 + 6400 + 100 + 100 + 40 + 10
     fixed = tmp_path / "fixed.mcap"
     r = cargo("-p", "basestation", "--", "mcap", "recover", str(killed), "--out", str(fixed))
@@ -132,10 +135,18 @@ def test_killed_writer_file_streams_and_recovers(tmp_path):
     with open(fixed, "rb") as f:
         reader = mcap_reader.make_reader(f)
         assert reader.get_summary().statistics.message_count == n
-    # And truncating inside the last chunk makes recover report loss with exit code 3.
+    # And truncating inside the last chunk makes recover report loss with exit code 3. Walk the
+    # top-level records (opcode u8, length u64 LE) to find it; chunks have opcode 0x06.
     data = killed.read_bytes()
+    pos, last_chunk = 8, None
+    while pos + 9 <= len(data):
+        opcode, length = data[pos], int.from_bytes(data[pos + 1 : pos + 9], "little")
+        if opcode == 0x06:
+            last_chunk = (pos, length)
+        pos += 9 + length
+    assert last_chunk is not None
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: len(data) - 200])
+    cut.write_bytes(data[: last_chunk[0] + 9 + last_chunk[1] // 2])
     r = cargo("-p", "basestation", "--", "mcap", "recover", str(cut), "--out", str(tmp_path / "c.mcap"))
     assert r.returncode == 3, r.stderr
     r = cargo("-p", "basestation", "--", "mcap", "doctor", str(cut))

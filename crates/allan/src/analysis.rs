@@ -105,9 +105,19 @@ pub fn analyse_factors(
     let (amin, amax, dmax) = alpha_range(dev);
     let mut points = Vec::with_capacity(factors.len());
     let mut last_alpha: Option<i32> = None;
-    for &m in factors {
+    // OADEV, the default and the long-series case, takes the blocked all-τ pass.
+    let fused = (dev == Deviation::Oadev).then(|| {
+        estimators::oadev_variances(phase, factors, &mut |d, t| {
+            progress(total / 2 * d / t.max(1), total)
+        })
+    });
+    for (j, &m) in factors.iter().enumerate() {
         done += estimators::work(len, dev, m);
-        let Some((var, n)) = estimators::variance(phase, dev, m) else {
+        let result = match &fused {
+            Some(v) => v[j],
+            None => estimators::variance(phase, dev, m),
+        };
+        let Some((var, n)) = result else {
             progress(done, total);
             continue;
         };
@@ -137,7 +147,14 @@ pub fn analyse_factors(
             lo: ci.map(|c| c.0),
             hi: ci.map(|c| c.1),
         });
-        progress(done, total);
+        progress(
+            if fused.is_some() {
+                total / 2 + done / 2
+            } else {
+                done
+            },
+            total,
+        );
     }
     Curve {
         deviation: dev,
@@ -160,6 +177,13 @@ pub fn analyse(
 
 /// Deviation values only (no intervals), e.g. for benchmarks: `(m, n, deviation)` per factor.
 pub fn deviations(phase: &Phase, dev: Deviation, factors: &[usize]) -> Vec<(usize, usize, f64)> {
+    if dev == Deviation::Oadev {
+        return estimators::oadev_variances(phase, factors, &mut |_, _| {})
+            .into_iter()
+            .zip(factors)
+            .filter_map(|(r, &m)| r.map(|(v, n)| (m, n, v.sqrt())))
+            .collect();
+    }
     factors
         .iter()
         .filter_map(|&m| estimators::variance(phase, dev, m).map(|(v, n)| (m, n, v.sqrt())))

@@ -65,7 +65,11 @@ fn basic_sum(j: f64, m_big: f64, s: f64, f: Option<f64>, alpha: i32, d: u32) -> 
 /// Table 1 (modified variances): (a0, a1) by α (+2 … −4) and d (1 … 3).
 fn table1(alpha: i32, d: u32) -> (f64, f64) {
     const T: [[(f64, f64); 3]; 7] = [
-        [(2.0 / 3.0, 1.0 / 3.0), (7.0 / 9.0, 0.5), (22.0 / 25.0, 2.0 / 3.0)],
+        [
+            (2.0 / 3.0, 1.0 / 3.0),
+            (7.0 / 9.0, 0.5),
+            (22.0 / 25.0, 2.0 / 3.0),
+        ],
         [(0.840, 0.345), (0.997, 0.616), (1.141, 0.843)],
         [(1.079, 0.368), (1.033, 0.607), (1.184, 0.848)],
         [(f64::NAN, f64::NAN), (1.048, 0.534), (1.180, 0.816)],
@@ -81,7 +85,11 @@ fn table2(alpha: i32, d: u32) -> (f64, f64) {
     const T: [[(f64, f64); 3]; 7] = [
         [(1.5, 0.5), (35.0 / 18.0, 1.0), (231.0 / 100.0, 1.5)],
         [(78.6, 25.2), (790.0, 410.0), (9950.0, 6520.0)],
-        [(2.0 / 3.0, 1.0 / 6.0), (2.0 / 3.0, 1.0 / 3.0), (7.0 / 9.0, 0.5)],
+        [
+            (2.0 / 3.0, 1.0 / 6.0),
+            (2.0 / 3.0, 1.0 / 3.0),
+            (7.0 / 9.0, 0.5),
+        ],
         [(f64::NAN, f64::NAN), (0.852, 0.375), (0.997, 0.617)],
         [(f64::NAN, f64::NAN), (1.079, 0.368), (1.033, 0.607)],
         [(f64::NAN, f64::NAN), (f64::NAN, f64::NAN), (1.053, 0.553)],
@@ -129,7 +137,8 @@ pub fn greenhall(
     let r = m_big / s;
     let inv = if modified {
         if j <= J_MAX {
-            basic_sum(j, m_big, s, Some(1.0), alpha, d) / (sz(0.0, Some(1.0), alpha, d).powi(2) * m_big)
+            basic_sum(j, m_big, s, Some(1.0), alpha, d)
+                / (sz(0.0, Some(1.0), alpha, d).powi(2) * m_big)
         } else if r > df + 1.0 {
             let (a0, a1) = table1(alpha, d);
             (a0 - a1 / r) / r
@@ -140,7 +149,11 @@ pub fn greenhall(
         }
     } else if alpha <= 0 {
         if j <= J_MAX {
-            let mp = if mf * (df + 1.0) <= J_MAX { Some(mf) } else { None };
+            let mp = if mf * (df + 1.0) <= J_MAX {
+                Some(mf)
+            } else {
+                None
+            };
             basic_sum(j, m_big, s, mp, alpha, d) / (sz(0.0, mp, alpha, d).powi(2) * m_big)
         } else if r > df + 1.0 {
             let (a0, a1) = table2(alpha, d);
@@ -185,11 +198,15 @@ pub fn simple(n_phase: usize, m: usize, alpha: i32) -> f64 {
             let b = (2.0 * m + 1.0) * (n - 1.0) / 4.0;
             (a.ln() * b.ln()).sqrt().exp()
         }
-        0 => (3.0 * (n - 1.0) / (2.0 * m) - 2.0 * (n - 2.0) / n) * (4.0 * m * m / (4.0 * m * m + 5.0)),
+        0 => {
+            (3.0 * (n - 1.0) / (2.0 * m) - 2.0 * (n - 2.0) / n)
+                * (4.0 * m * m / (4.0 * m * m + 5.0))
+        }
         -1 if m == 1.0 => 2.0 * (n - 2.0) / (2.3 * n - 4.9),
         -1 => 5.0 * n * n / (4.0 * m * (n + 3.0 * m)),
         -2 => {
-            (n - 2.0) / (m * (n - 3.0).powi(2)) * ((n - 1.0).powi(2) - 3.0 * m * (n - 1.0) + 4.0 * m * m)
+            (n - 2.0) / (m * (n - 3.0).powi(2))
+                * ((n - 1.0).powi(2) - 3.0 * m * (n - 1.0) + 4.0 * m * m)
         }
         _ => n - 1.0,
     }
@@ -214,8 +231,10 @@ pub fn edf(dev: Deviation, alpha: i32, m: usize, n_phase: usize) -> Option<f64> 
             }
         }
     };
-    e.or_else(|| matches!(dev, Deviation::Oadev | Deviation::Adev).then(|| simple(n_phase, m, alpha)))
-        .filter(|e| e.is_finite() && *e > 0.0)
+    e.or_else(|| {
+        matches!(dev, Deviation::Oadev | Deviation::Adev).then(|| simple(n_phase, m, alpha))
+    })
+    .filter(|e| e.is_finite() && *e > 0.0)
 }
 
 /// Chi-square quantile; Wilson–Hilferty for very large edf where the incomplete-gamma inversion

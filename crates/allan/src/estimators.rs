@@ -110,7 +110,12 @@ fn second_diff_sq_sum(x: &[f64], m: usize, n: usize, stride: usize) -> f64 {
             }
         }
         let mut tail = 0.0;
-        for ((&a1, &b1), &c1) in ca.remainder().iter().zip(cb.remainder()).zip(cc.remainder()) {
+        for ((&a1, &b1), &c1) in ca
+            .remainder()
+            .iter()
+            .zip(cb.remainder())
+            .zip(cc.remainder())
+        {
             let d = c1 - 2.0 * b1 + a1;
             tail += d * d;
         }
@@ -124,6 +129,55 @@ fn second_diff_sq_sum(x: &[f64], m: usize, n: usize, stride: usize) -> f64 {
             })
             .sum()
     }
+}
+
+/// Block length (phase points) of [`oadev_variances`]: the segments touched by all τ of one block
+/// (≈ 2 per τ, 16 KiB each) stay in cache, so for octave-like grids, where x[i+2m] of one τ is
+/// x[i+m'] of the next, every phase value comes from memory about once per block instead of up
+/// to three times per τ.
+const BLOCK: usize = 2048;
+
+/// Overlapping Allan variances for all `factors` in one blocked pass over the phase.
+/// Returns `(variance, n)` per factor (`None` where m leaves no term); `progress(done, total)` is
+/// called per block with phase points processed.
+pub fn oadev_variances(
+    phase: &Phase,
+    factors: &[usize],
+    progress: &mut dyn FnMut(u64, u64),
+) -> Vec<Option<(f64, usize)>> {
+    let x = phase.values();
+    let counts: Vec<usize> = factors
+        .iter()
+        .map(|&m| Deviation::Oadev.term_count(x.len(), m))
+        .collect();
+    let max_n = counts.iter().copied().max().unwrap_or(0);
+    let mut sums = vec![0.0f64; factors.len()];
+    let mut start = 0;
+    while start < max_n {
+        let end_block = (start + BLOCK).min(max_n);
+        for (j, &m) in factors.iter().enumerate() {
+            let n = counts[j];
+            if n <= start {
+                continue;
+            }
+            let end = end_block.min(n);
+            sums[j] += second_diff_sq_sum(&x[start..], m, end - start, 1);
+        }
+        start = end_block;
+        if start % (BLOCK * 256) == 0 || start == max_n {
+            progress(start as u64, max_n as u64);
+        }
+    }
+    factors
+        .iter()
+        .zip(counts.iter().zip(&sums))
+        .map(|(&m, (&n, &sum))| {
+            (n > 0).then(|| {
+                let tau = m as f64 * phase.tau0();
+                (sum / (2.0 * n as f64 * tau * tau), n)
+            })
+        })
+        .collect()
 }
 
 /// Sum of squares of third differences x[i+3m] − 3x[i+2m] + 3x[i+m] − x[i].

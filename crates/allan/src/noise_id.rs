@@ -5,7 +5,7 @@
 //! linear trend removed; phase data: every m-th point, quadratic trend removed). With r₁ its lag-1
 //! autocorrelation and δ = r₁/(1 + r₁), the series is differenced until δ < 0.25 (or d reaches
 //! d_max); then α = −2(δ + d) (+2 for phase data), rounded to the integer α = −round(2δ) − 2d.
-//! The method needs n ≥ 30 points; larger τ fall back to the nearest identified α (see
+//! The method needs n ≥ 30 points (and uses at most [`MAX_POINTS`]); larger τ fall back to the nearest identified α (see
 //! [`crate::analysis`]).
 //!
 //! For IMU rate data: α = +2 quantisation (angle white), 0 white rate (ARW/VRW), −1 flicker
@@ -18,6 +18,9 @@ use crate::phase::{DataKind, Phase};
 /// Minimum number of reduced points the method accepts.
 pub const MIN_POINTS: usize = 30;
 
+/// At most this many consecutive reduced points (the first ones) are used: σ(α) ≈ 3/√n is then
+/// ≈ 0.01, far below the ±0.5 rounding margin, and the cost per τ stays bounded on long records.
+pub const MAX_POINTS: usize = 1 << 16;
 
 /// The identified noise exponent.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,7 +69,7 @@ fn lag1_acf_of_diff(n: usize, d: u32, r: &impl Fn(usize) -> f64) -> Option<f64> 
     let weights: Vec<f64> = (0..=d)
         .map(|j| {
             let c = (0..j).fold(1.0, |acc, i| acc * f64::from(d - i) / f64::from(i + 1));
-            if (d - j) % 2 == 0 { c } else { -c }
+            if (d - j).is_multiple_of(2) { c } else { -c }
         })
         .collect();
     let z = |k: usize| -> f64 { weights.iter().enumerate().map(|(j, w)| w * r(k + j)).sum() };
@@ -89,7 +92,7 @@ pub fn identify(phase: &Phase, m: usize, d_max: u32) -> Option<NoiseId> {
     let x = phase.values();
     match phase.kind() {
         DataKind::Rate => {
-            let n = (x.len() - 1) / m;
+            let n = ((x.len() - 1) / m).min(MAX_POINTS);
             if n < MIN_POINTS {
                 return None;
             }
@@ -99,7 +102,7 @@ pub fn identify(phase: &Phase, m: usize, d_max: u32) -> Option<NoiseId> {
             run(n, &r, d_max, 0.0)
         }
         DataKind::Phase => {
-            let n = x.len().div_ceil(m);
+            let n = x.len().div_ceil(m).min(MAX_POINTS);
             if n < MIN_POINTS {
                 return None;
             }

@@ -11,7 +11,8 @@
 //!   minimum) carries the +½ line, read at τ = 3 s → K; Q on the −1 line at τ = √3 s and R on the
 //!   +1 line at τ = √2 s when the end slopes reach those values. A term counts as present when the
 //!   best slope is within ±0.2 of its nominal value. The raw minimum and its τ are reported with
-//!   B = min/0.6643 (both: tools disagree on whether to divide).
+//!   B = min/0.6643 (both: tools disagree on whether to divide). The flat region ("floor") is
+//!   reported separately as the first local minimum with a slope within ±0.2 of zero.
 //! * **Weighted non-negative least squares** of Σ C_k τ^k (k = −2 … 2) to the AVAR points, row
 //!   weight √(edf/2)/AVAR (the 1-σ relative error of each AVAR estimate), solved exactly by
 //!   enumerating the 32 active sets. Q = √(C₋₂/3), N = √C₋₁, B = √(C₀ π/(2 ln 2)), K = √(3C₁),
@@ -86,6 +87,10 @@ pub struct NoiseParams {
     pub tau_min: f64,
     /// B = min / 0.6643, u.
     pub bias_instability: f64,
+    /// The flat region: the first local minimum of the curve whose local slope is within ±0.2 of
+    /// zero (the flicker floor; differs from the global minimum when the record ends in a long
+    /// falling branch or a noisy last point), u.
+    pub floor: Option<LineRead>,
     /// K from the +½ line at τ = 3 s, when present.
     pub random_walk: Option<LineRead>,
     /// Q from the −1 line at τ = √3 s, when present.
@@ -171,14 +176,21 @@ pub fn extract(curve: &Curve) -> Option<NoiseParams> {
     let sqrt2 = 2f64.sqrt();
     // σ = √3·Q/τ → at τ = √3, σ = Q. σ = Rτ/√2 → at τ = √2, σ = R.
     let quantisation = read_line(&tau, &dev, &slopes, 0..1.min(n), -1.0, sqrt3, 1.0);
-    let rate_ramp = read_line(&tau, &dev, &slopes, n - 1..n, 1.0, sqrt2, 1.0)
-        .filter(|_| n - 1 > imin);
+    let rate_ramp =
+        read_line(&tau, &dev, &slopes, n - 1..n, 1.0, sqrt2, 1.0).filter(|_| n - 1 > imin);
     Some(NoiseParams {
         adev_1s: at_one_second(&tau, &dev),
         white,
         min_dev,
         tau_min: tau[imin],
         bias_instability: min_dev / FLICKER_FACTOR,
+        floor: (1..n.saturating_sub(1))
+            .find(|&i| dev[i] <= dev[i - 1] && dev[i] <= dev[i + 1] && slopes[i].abs() <= PRESENT)
+            .map(|i| LineRead {
+                value: dev[i],
+                tau_point: tau[i],
+                slope_there: slopes[i],
+            }),
         random_walk,
         quantisation,
         rate_ramp,
@@ -215,7 +227,9 @@ pub fn fit_model(curve: &Curve) -> Option<ModelFit> {
             .max(f64::MIN_POSITIVE);
     }
     let nrow = rows.len();
-    let a = DMatrix::from_fn(nrow, 5, |i, c| rows[i].2 * rows[i].0.powi(powers[c]) / scale[c]);
+    let a = DMatrix::from_fn(nrow, 5, |i, c| {
+        rows[i].2 * rows[i].0.powi(powers[c]) / scale[c]
+    });
     let b = DVector::from_fn(nrow, |i, _| rows[i].2 * rows[i].1);
     let mut best: Option<(f64, usize, DVector<f64>)> = None;
     for mask in 1usize..32 {
@@ -225,7 +239,9 @@ pub fn fit_model(curve: &Curve) -> Option<ModelFit> {
         }
         let sub = a.select_columns(cols.iter());
         let svd = sub.clone().svd(true, true);
-        let Ok(sol) = svd.solve(&b, 1e-12) else { continue };
+        let Ok(sol) = svd.solve(&b, 1e-12) else {
+            continue;
+        };
         if sol.iter().any(|&v| v < 0.0) {
             continue;
         }
@@ -242,7 +258,9 @@ pub fn fit_model(curve: &Curve) -> Option<ModelFit> {
     let mut sig = [0.0f64; 5];
     for (j, &c) in cols.iter().enumerate() {
         coef[c] = sol[j] / scale[c];
-        sig[c] = cov.as_ref().map_or(f64::NAN, |cv| cv[(j, j)].max(0.0).sqrt() / scale[c]);
+        sig[c] = cov
+            .as_ref()
+            .map_or(f64::NAN, |cv| cv[(j, j)].max(0.0).sqrt() / scale[c]);
     }
     // Record-length limit per term: EDF at the τ where the term dominates the model.
     let model_at = |t: f64| -> f64 { (0..5).map(|c| coef[c] * t.powi(powers[c])).sum() };
@@ -256,7 +274,11 @@ pub fn fit_model(curve: &Curve) -> Option<ModelFit> {
             .filter(|&i| share[i] >= 0.9 * best)
             .map(|i| edfs[i])
             .fold(0.0, f64::max);
-        if e > 0.0 { 1.0 / (2.0 * e).sqrt() } else { f64::NAN }
+        if e > 0.0 {
+            1.0 / (2.0 * e).sqrt()
+        } else {
+            f64::NAN
+        }
     };
     // P = √(a·C): σ_P = a·σ_C / (2P).
     let est = |c: usize, a: f64| {

@@ -68,13 +68,25 @@ fn check_finite(values: &[f64]) -> Result<(), Error> {
     }
 }
 
-/// Compensated mean of `values`.
-fn mean(values: &[f64]) -> f64 {
-    let mut s = CompensatedSum::default();
-    for &v in values {
-        s.add(v);
+/// Rate samples per block of the two-level sums below: inside a block a plain running sum (its
+/// error is ε times the small block-local partial sums), across blocks a compensated sum.
+const BLOCK: usize = 1024;
+
+/// Σ f(v) over `values`: plain sums per block, Neumaier-compensated across blocks.
+fn blocked_sum(values: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+    let mut total = CompensatedSum::default();
+    for chunk in values.chunks(BLOCK) {
+        let mut acc = [0.0f64; 8];
+        let mut it = chunk.chunks_exact(8);
+        for c in &mut it {
+            for k in 0..8 {
+                acc[k] += f(c[k]);
+            }
+        }
+        let tail: f64 = it.remainder().iter().map(|&v| f(v)).sum();
+        total.add(acc.iter().sum::<f64>() + tail);
     }
-    s.value() / values.len() as f64
+    total.value()
 }
 
 impl Phase {
@@ -83,20 +95,35 @@ impl Phase {
     pub fn from_rate_vec(mut y: Vec<f64>, tau0: f64) -> Result<Self, Error> {
         check_tau0(tau0)?;
         if y.len() < 2 {
-            return Err(Error::TooShort { len: y.len(), need: 2 });
+            return Err(Error::TooShort {
+                len: y.len(),
+                need: 2,
+            });
         }
         check_finite(&y)?;
-        let mu = mean(&y);
-        // x[k] = Σ_{j<k} (y_j − μ)·τ0, stored in place: slot k−1 receives x[k]; x[0] = 0 is pushed
-        // by rotating the buffer by one at the end (one memmove, no extra allocation when the
-        // vector has spare capacity for the single extra element).
-        let mut s = CompensatedSum::default();
-        for v in y.iter_mut() {
-            s.add((*v - mu) * tau0);
-            *v = s.value();
-        }
+        let n = y.len();
+        let mu = blocked_sum(&y, |v| v) / n as f64;
+        // S = Σ (y − μ)·τ0 (≈ 0, but not exactly in floating point).
+        let s_total = blocked_sum(&y, |v| (v - mu) * tau0);
+        // x[k] = Σ_{j<k} (y_j − μ)·τ0 = S − R_k with the suffix sum R_k = Σ_{j≥k} (y_j − μ)·τ0.
+        // Walking backwards lets x[k+1] overwrite the already consumed y[k+1] in place, so the
+        // buffer just grows by one slot for x[0] = 0 (no second array, no memmove).
         y.push(0.0);
-        y.rotate_right(1);
+        let mut suffix = CompensatedSum::default();
+        let mut hi = n;
+        while hi > 0 {
+            let lo = hi.saturating_sub(BLOCK);
+            // x[k+1] = (S − R_hi) − (block part of R_{k+1}); then y[k] joins the suffix.
+            let base = s_total - suffix.value();
+            let mut local = 0.0;
+            for k in (lo..hi).rev() {
+                y[k + 1] = base - local;
+                local += (y[k] - mu) * tau0;
+            }
+            suffix.add(local);
+            hi = lo;
+        }
+        y[0] = 0.0;
         Ok(Self {
             x: y,
             tau0,
@@ -115,7 +142,10 @@ impl Phase {
     pub fn from_phase(x: Vec<f64>, tau0: f64) -> Result<Self, Error> {
         check_tau0(tau0)?;
         if x.len() < 3 {
-            return Err(Error::TooShort { len: x.len(), need: 3 });
+            return Err(Error::TooShort {
+                len: x.len(),
+                need: 3,
+            });
         }
         check_finite(&x)?;
         Ok(Self {

@@ -2,13 +2,17 @@
 //! (values to Stable32's printed five significant digits, term counts exact, confidence bounds
 //! within 1e-3 relative) and the NBS14 sets (NIST SP 1065 pp. 107–108, seven digits).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
+
 use std::path::PathBuf;
 
 use allan::analysis::{NoiseModel, Options, analyse_factors};
 use allan::{Deviation, Phase};
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel)
 }
 
 fn read_series(rel: &str) -> Vec<f64> {
@@ -70,7 +74,11 @@ fn check_table(phase: &Phase, table: &str, dev: Deviation) -> usize {
         let opts = Options {
             deviation: dev,
             confidence: STABLE32_CI,
-            noise: if with_ci { NoiseModel::Fixed(r.alpha) } else { NoiseModel::None },
+            noise: if with_ci {
+                NoiseModel::Fixed(r.alpha)
+            } else {
+                NoiseModel::None
+            },
         };
         let curve = analyse_factors(phase, &[r.m], &opts, &mut |_, _| {});
         let p = curve.points[0];
@@ -91,8 +99,18 @@ fn check_table(phase: &Phase, table: &str, dev: Deviation) -> usize {
         );
         if with_ci {
             let (lo, hi) = (p.lo.unwrap(), p.hi.unwrap());
-            assert!(((lo - r.lo) / r.lo).abs() < 1e-3, "{table} m={} lo {lo:.5e} vs {:.4e}", r.m, r.lo);
-            assert!(((hi - r.hi) / r.hi).abs() < 1e-3, "{table} m={} hi {hi:.5e} vs {:.4e}", r.m, r.hi);
+            assert!(
+                ((lo - r.lo) / r.lo).abs() < 1e-3,
+                "{table} m={} lo {lo:.5e} vs {:.4e}",
+                r.m,
+                r.lo
+            );
+            assert!(
+                ((hi - r.hi) / r.hi).abs() < 1e-3,
+                "{table} m={} hi {hi:.5e} vs {:.4e}",
+                r.m,
+                r.hi
+            );
             checked_ci += 1;
         }
     }
@@ -108,12 +126,30 @@ fn phase_dat_octave_tables_with_confidence_bounds() {
     let p = phase_dat();
     assert_eq!(p.len(), 1001);
     for (table, dev) in [
-        ("allantools_phasedat/phase_dat_adev_octave.txt", Deviation::Adev),
-        ("allantools_phasedat/phase_dat_oadev_octave.txt", Deviation::Oadev),
-        ("allantools_phasedat/phase_dat_mdev_octave.txt", Deviation::Mdev),
-        ("allantools_phasedat/phase_dat_hdev_octave.txt", Deviation::Hdev),
-        ("allantools_phasedat/phase_dat_ohdev_octave.txt", Deviation::Ohdev),
-        ("allantools_phasedat/phase_dat_totdev_octave.txt", Deviation::Totdev),
+        (
+            "allantools_phasedat/phase_dat_adev_octave.txt",
+            Deviation::Adev,
+        ),
+        (
+            "allantools_phasedat/phase_dat_oadev_octave.txt",
+            Deviation::Oadev,
+        ),
+        (
+            "allantools_phasedat/phase_dat_mdev_octave.txt",
+            Deviation::Mdev,
+        ),
+        (
+            "allantools_phasedat/phase_dat_hdev_octave.txt",
+            Deviation::Hdev,
+        ),
+        (
+            "allantools_phasedat/phase_dat_ohdev_octave.txt",
+            Deviation::Ohdev,
+        ),
+        (
+            "allantools_phasedat/phase_dat_totdev_octave.txt",
+            Deviation::Totdev,
+        ),
     ] {
         assert!(check_table(&p, table, dev) >= 8, "{table}: CI rows");
     }
@@ -123,9 +159,21 @@ fn phase_dat_octave_tables_with_confidence_bounds() {
 fn phase_dat_all_tau_tables() {
     let p = phase_dat();
     for (table, dev, rows) in [
-        ("allantools_phasedat/phase_dat_adev.txt", Deviation::Adev, 125),
-        ("allantools_phasedat/phase_dat_oadev.txt", Deviation::Oadev, 139),
-        ("allantools_phasedat/phase_dat_mdev.txt", Deviation::Mdev, 139),
+        (
+            "allantools_phasedat/phase_dat_adev.txt",
+            Deviation::Adev,
+            125,
+        ),
+        (
+            "allantools_phasedat/phase_dat_oadev.txt",
+            Deviation::Oadev,
+            139,
+        ),
+        (
+            "allantools_phasedat/phase_dat_mdev.txt",
+            Deviation::Mdev,
+            139,
+        ),
     ] {
         assert_eq!(read_table(table).len(), rows);
         check_table(&p, table, dev);
@@ -137,7 +185,14 @@ fn pink_frequency_tables() {
     let y = read_series("allantools_pink/pink_frequency.txt");
     assert_eq!(y.len(), 10_000);
     let p1 = Phase::from_rate(&y, 1.0).unwrap();
-    assert_eq!(check_table(&p1, "allantools_pink/s32_oadev_octave.txt", Deviation::Oadev), 12);
+    assert_eq!(
+        check_table(
+            &p1,
+            "allantools_pink/s32_oadev_octave.txt",
+            Deviation::Oadev
+        ),
+        12
+    );
     let p42 = Phase::from_rate(&y, 42.0).unwrap();
     check_table(&p42, "allantools_pink/oadev.txt", Deviation::Oadev);
     check_table(&p42, "allantools_pink/adev.txt", Deviation::Adev);
@@ -174,12 +229,42 @@ fn nbs14_1000_point_to_seven_digits() {
     }
     let p = Phase::from_rate(&y, 1.0).unwrap();
     use Deviation::*;
-    nbs14_check(&p, Adev, &[(1, 2.922319e-01), (10, 9.965736e-02), (100, 3.897804e-02)], 7);
-    nbs14_check(&p, Oadev, &[(1, 2.922319e-01), (10, 9.159953e-02), (100, 3.241343e-02)], 7);
-    nbs14_check(&p, Mdev, &[(1, 2.922319e-01), (10, 6.172376e-02), (100, 2.170921e-02)], 7);
-    nbs14_check(&p, Hdev, &[(1, 2.943883e-01), (10, 1.052754e-01), (100, 3.910860e-02)], 7);
-    nbs14_check(&p, Ohdev, &[(1, 2.943883e-01), (10, 9.581083e-02), (100, 3.237638e-02)], 7);
-    nbs14_check(&p, Totdev, &[(1, 2.922319e-01), (10, 9.134743e-02), (100, 3.406530e-02)], 7);
+    nbs14_check(
+        &p,
+        Adev,
+        &[(1, 2.922319e-01), (10, 9.965736e-02), (100, 3.897804e-02)],
+        7,
+    );
+    nbs14_check(
+        &p,
+        Oadev,
+        &[(1, 2.922319e-01), (10, 9.159953e-02), (100, 3.241343e-02)],
+        7,
+    );
+    nbs14_check(
+        &p,
+        Mdev,
+        &[(1, 2.922319e-01), (10, 6.172376e-02), (100, 2.170921e-02)],
+        7,
+    );
+    nbs14_check(
+        &p,
+        Hdev,
+        &[(1, 2.943883e-01), (10, 1.052754e-01), (100, 3.910860e-02)],
+        7,
+    );
+    nbs14_check(
+        &p,
+        Ohdev,
+        &[(1, 2.943883e-01), (10, 9.581083e-02), (100, 3.237638e-02)],
+        7,
+    );
+    nbs14_check(
+        &p,
+        Totdev,
+        &[(1, 2.922319e-01), (10, 9.134743e-02), (100, 3.406530e-02)],
+        7,
+    );
 }
 
 #[test]

@@ -11,6 +11,8 @@
 //! (2q²T/τ)[1 − T/(2τ)(3 − 4e^{−τ/T} + e^{−2τ/T})]), so every statistical tolerance below is
 //! derived from the EDF of the points used, never tuned.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may panic on broken fixtures
+
 use allan::analysis::{Curve, NoiseModel, Options, Point, analyse};
 use allan::{Deviation, Phase, TauGrid, estimators, noise_id, params};
 use rand::SeedableRng;
@@ -95,7 +97,12 @@ fn point_at(curve: &Curve, tau: f64) -> Point {
     *curve
         .points
         .iter()
-        .min_by(|a, b| (a.tau / tau).ln().abs().total_cmp(&(b.tau / tau).ln().abs()))
+        .min_by(|a, b| {
+            (a.tau / tau)
+                .ln()
+                .abs()
+                .total_cmp(&(b.tau / tau).ln().abs())
+        })
         .unwrap()
 }
 
@@ -122,18 +129,27 @@ fn phase_route_matches_direct_computation_to_1e_12() {
         for &v in &y[a..a + m] {
             let v = v - offset;
             let t = s + v;
-            c += if s.abs() >= v.abs() { (s - t) + v } else { (v - t) + s };
+            c += if s.abs() >= v.abs() {
+                (s - t) + v
+            } else {
+                (v - t) + s
+            };
             s = t;
         }
         (s + c) / m as f64
     };
     for m in [1usize, 2, 5, 17, 64] {
         let nrate = y.len();
-        let d: Vec<f64> = (0..=nrate - 2 * m).map(|i| mean(i + m, m) - mean(i, m)).collect();
+        let d: Vec<f64> = (0..=nrate - 2 * m)
+            .map(|i| mean(i + m, m) - mean(i, m))
+            .collect();
         let oavar = d.iter().map(|v| v * v).sum::<f64>() / (2.0 * d.len() as f64);
         let (got, n) = estimators::variance(&phase, Deviation::Oadev, m).unwrap();
         assert_eq!(n, d.len());
-        assert!(((got - oavar) / oavar).abs() < 1e-12, "oadev m={m}: {got:e} vs {oavar:e}");
+        assert!(
+            ((got - oavar) / oavar).abs() < 1e-12,
+            "oadev m={m}: {got:e} vs {oavar:e}"
+        );
         // Non-overlapping: every m-th term.
         let nd: Vec<f64> = d.iter().step_by(m).copied().collect();
         let avar = nd.iter().map(|v| v * v).sum::<f64>() / (2.0 * nd.len() as f64);
@@ -151,7 +167,10 @@ fn phase_route_matches_direct_computation_to_1e_12() {
             / (2.0 * (m * m) as f64 * nm as f64);
         let (got, n) = estimators::variance(&phase, Deviation::Mdev, m).unwrap();
         assert_eq!(n, nm);
-        assert!(((got - mvar) / mvar).abs() < 1e-12, "mdev m={m}: {got:e} vs {mvar:e}");
+        assert!(
+            ((got - mvar) / mvar).abs() < 1e-12,
+            "mdev m={m}: {got:e} vs {mvar:e}"
+        );
     }
 }
 
@@ -162,10 +181,13 @@ fn noise_identification_on_pure_power_laws() {
     let n = 50_000;
     let white: Vec<f64> = (0..n).map(|_| g()).collect();
     let mut acc = 0.0;
-    let walk: Vec<f64> = white.iter().map(|w| {
-        acc += w;
-        acc
-    }).collect();
+    let walk: Vec<f64> = white
+        .iter()
+        .map(|w| {
+            acc += w;
+            acc
+        })
+        .collect();
     // Rate = first difference of white noise: white phase (α = +2).
     let wpm: Vec<f64> = white.windows(2).map(|w| w[1] - w[0]).collect();
     for (y, alpha) in [(&white, 0), (&walk, -2), (&wpm, 2)] {
@@ -200,7 +222,10 @@ fn noise_identification_on_pure_power_laws() {
     }
     let mean = sum / wsum;
     let sigma = 1.0 / wsum.sqrt();
-    assert!((mean - expected).abs() < 3.0 * sigma, "flicker mean α {mean} vs {expected} ± {sigma}");
+    assert!(
+        (mean - expected).abs() < 3.0 * sigma,
+        "flicker mean α {mean} vs {expected} ± {sigma}"
+    );
     // Too few points for the method.
     let p = Phase::from_rate(&white[..100], 1.0).unwrap();
     assert!(noise_id::identify(&p, 4, 2).is_none());
@@ -217,7 +242,12 @@ fn confidence_intervals_cover_the_true_deviation() {
     for seed in 1..=3 {
         let y = model.generate(400_000, seed);
         let phase = Phase::from_rate_vec(y, 1.0 / model.fs).unwrap();
-        let curve = analyse(&phase, &TauGrid::Octave, &Options::default(), &mut |_, _| {});
+        let curve = analyse(
+            &phase,
+            &TauGrid::Octave,
+            &Options::default(),
+            &mut |_, _| {},
+        );
         for p in &curve.points {
             let truth = model.avar(p.tau).sqrt();
             // The closed form is for continuous time; skip τ within 4 samples of τ₀.
@@ -232,7 +262,10 @@ fn confidence_intervals_cover_the_true_deviation() {
     }
     let frac = inside as f64 / total as f64;
     let band = 3.0 * (0.683 * 0.317 / total as f64).sqrt();
-    assert!((frac - 0.683).abs() < band, "coverage {frac} over {total} points (±{band})");
+    assert!(
+        (frac - 0.683).abs() < band,
+        "coverage {frac} over {total} points (±{band})"
+    );
 }
 
 /// Checks the extraction on one realisation against the truth: each parameter must be within
@@ -260,10 +293,22 @@ fn check_recovery(model: &Model, seconds: f64, seed: u64) {
     // N: the −½ line at τ = 1 s.
     let w = est.white.unwrap();
     let s_n = rel_sigma(point_at(&curve, w.tau_point).edf.unwrap());
-    within("N (−½ line)", w.value, th.white.unwrap().value, model.n, s_n);
+    within(
+        "N (−½ line)",
+        w.value,
+        th.white.unwrap().value,
+        model.n,
+        s_n,
+    );
     // The paper's reading: ADEV at τ = 1 s.
     let s1 = rel_sigma(point_at(&curve, 1.0).edf.unwrap());
-    within("ADEV(1 s)", est.adev_1s.unwrap(), th.adev_1s.unwrap(), model.n, s1);
+    within(
+        "ADEV(1 s)",
+        est.adev_1s.unwrap(),
+        th.adev_1s.unwrap(),
+        model.n,
+        s1,
+    );
     // K: the +½ line at τ = 3 s.
     if model.k > 0.0 {
         let rw = est.random_walk.unwrap();
@@ -274,7 +319,13 @@ fn check_recovery(model: &Model, seconds: f64, seed: u64) {
     // B: raw minimum / 0.6643.
     if model.b > 0.0 {
         let s_b = rel_sigma(point_at(&curve, est.tau_min).edf.unwrap());
-        within("B (min/0.664)", est.bias_instability, th.bias_instability, model.b, s_b);
+        within(
+            "B (min/0.664)",
+            est.bias_instability,
+            th.bias_instability,
+            model.b,
+            s_b,
+        );
     }
     // Weighted NNLS fit, on octave points (nearly independent, so its covariance is honest).
     let oct = analyse(&phase, &TauGrid::Octave, &opts, &mut |_, _| {});

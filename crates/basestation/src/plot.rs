@@ -17,7 +17,12 @@ static INIT: Once = Once::new();
 pub fn init_fonts() {
     INIT.call_once(|| {
         for family in ["sans-serif", "serif", "monospace"] {
-            for style in [FontStyle::Normal, FontStyle::Bold, FontStyle::Italic, FontStyle::Oblique] {
+            for style in [
+                FontStyle::Normal,
+                FontStyle::Bold,
+                FontStyle::Italic,
+                FontStyle::Oblique,
+            ] {
                 // The font is compiled in and known to be valid; a failure only drops text.
                 let _ = plotters::style::register_font(family, style, FONT);
             }

@@ -63,7 +63,13 @@ pub fn check_saturation(
         for i in iv.start..iv.end {
             for a in 0..3 {
                 if x[i][a].abs() >= limit {
-                    return Err(Error::Saturated { what, index: i, axis: a, value: x[i][a], limit });
+                    return Err(Error::Saturated {
+                        what,
+                        index: i,
+                        axis: a,
+                        value: x[i][a],
+                        limit,
+                    });
                 }
             }
         }
@@ -83,7 +89,9 @@ pub fn calibrate(
     let intervals = match pose {
         Some(p) => {
             if p.len() != acc.len() {
-                return Err(Error::Invalid("pose column length differs from accelerometer".into()));
+                return Err(Error::Invalid(
+                    "pose column length differs from accelerometer".into(),
+                ));
             }
             detect::pose_intervals(p, 1)
         }
@@ -91,12 +99,28 @@ pub fn calibrate(
     };
     let need = opt.min_poses.max(10);
     if intervals.len() < need {
-        return Err(Error::TooFew { what: "static poses", found: intervals.len(), need });
+        return Err(Error::TooFew {
+            what: "static poses",
+            found: intervals.len(),
+            need,
+        });
     }
     check_saturation("accelerometer", acc, &intervals, opt.full_scale)?;
-    let means: Vec<[f64; 3]> = intervals.iter().map(|iv| detect::interval_mean(acc, iv)).collect();
+    let means: Vec<[f64; 3]> = intervals
+        .iter()
+        .map(|iv| detect::interval_mean(acc, iv))
+        .collect();
     let targets = vec![opt.gravity; means.len()];
     let fit = normfit::fit(&means, &targets, opt.loss)?;
-    let loo_rms = if means.len() <= 400 { normfit::leave_one_out_rms(&means, &targets, opt.loss)? } else { fit.after.rms };
-    Ok(AccelCalibration { fit, intervals, means, loo_rms })
+    let loo_rms = if means.len() <= 400 {
+        normfit::leave_one_out_rms(&means, &targets, opt.loss)?
+    } else {
+        fit.after.rms
+    };
+    Ok(AccelCalibration {
+        fit,
+        intervals,
+        means,
+        loo_rms,
+    })
 }

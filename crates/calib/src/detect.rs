@@ -25,7 +25,13 @@ pub struct DetectorOptions {
 
 impl Default for DetectorOptions {
     fn default() -> Self {
-        DetectorOptions { window_s: 1.0, k: 6.0, floor_quantile: 0.1, init_s: None, min_duration_s: 1.0 }
+        DetectorOptions {
+            window_s: 1.0,
+            k: 6.0,
+            floor_quantile: 0.1,
+            init_s: None,
+            min_duration_s: 1.0,
+        }
     }
 }
 
@@ -50,14 +56,24 @@ impl Interval {
 }
 
 /// Finds the static intervals of `acc` sampled at `rate_hz`.
-pub fn static_intervals(acc: &[[f64; 3]], rate_hz: f64, opt: &DetectorOptions) -> Result<Vec<Interval>> {
+pub fn static_intervals(
+    acc: &[[f64; 3]],
+    rate_hz: f64,
+    opt: &DetectorOptions,
+) -> Result<Vec<Interval>> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        return Err(Error::Invalid(format!("sample rate must be positive, got {rate_hz}")));
+        return Err(Error::Invalid(format!(
+            "sample rate must be positive, got {rate_hz}"
+        )));
     }
     let n = acc.len();
     let half = ((opt.window_s * rate_hz / 2.0).round() as usize).max(2);
     if n < 2 * half + 1 {
-        return Err(Error::TooFew { what: "samples for the static detector window", found: n, need: 2 * half + 1 });
+        return Err(Error::TooFew {
+            what: "samples for the static detector window",
+            found: n,
+            need: 2 * half + 1,
+        });
     }
     // Prefix sums of (x − mean) and its square: subtracting the mean keeps the running sums small
     // enough that the variance of a 1-s window survives in f64 over hours of data.
@@ -86,19 +102,24 @@ pub fn static_intervals(acc: &[[f64; 3]], rate_hz: f64, opt: &DetectorOptions) -
             })
             .sum()
     };
-    let centre: Vec<f64> = (half..n - half).map(|i| var_of(i - half, i + half + 1)).collect();
+    let centre: Vec<f64> = (half..n - half)
+        .map(|i| var_of(i - half, i + half + 1))
+        .collect();
     let floor = match opt.init_s {
         Some(s) => {
             let m = ((s * rate_hz) as usize).min(n);
             if m < 10 {
-                return Err(Error::Invalid(format!("initial rest of {s} s is shorter than 10 samples")));
+                return Err(Error::Invalid(format!(
+                    "initial rest of {s} s is shorter than 10 samples"
+                )));
             }
             var_of(0, m)
         }
         None => {
             let mut v = centre.clone();
-            v.sort_by(f64::total_cmp);
-            v[((v.len() - 1) as f64 * opt.floor_quantile.clamp(0.0, 1.0)) as usize]
+            let k = ((v.len() - 1) as f64 * opt.floor_quantile.clamp(0.0, 1.0)) as usize;
+            // Selection, not a sort: O(n) on a million windows.
+            *v.select_nth_unstable_by(k, f64::total_cmp).1
         }
     };
     // A perfectly quantised, noiseless recording has floor 0; then only exact rest counts as static.

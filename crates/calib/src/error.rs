@@ -53,7 +53,10 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 /// Checks that every component of every sample is finite.
 pub fn check_finite(what: &'static str, samples: &[[f64; 3]]) -> Result<()> {
-    match samples.iter().position(|s| s.iter().any(|v| !v.is_finite())) {
+    match samples
+        .iter()
+        .position(|s| s.iter().any(|v| !v.is_finite()))
+    {
         Some(index) => Err(Error::NonFinite { what, index }),
         None => Ok(()),
     }

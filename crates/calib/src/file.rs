@@ -102,7 +102,10 @@ pub struct TriadSection {
 impl TriadSection {
     /// The error model.
     pub fn triad(&self) -> Triad {
-        Triad { s: Matrix3::from_fn(|i, j| self.s[i][j]), b: Vector3::from(self.b) }
+        Triad {
+            s: Matrix3::from_fn(|i, j| self.s[i][j]),
+            b: Vector3::from(self.b),
+        }
     }
 }
 
@@ -197,18 +200,35 @@ pub struct CalibrationFile {
 
 impl Default for CalibrationFile {
     fn default() -> Self {
-        CalibrationFile { format: FORMAT.into(), version: VERSION, accel: None, gyro: None, mag: None, temp: None }
+        CalibrationFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            accel: None,
+            gyro: None,
+            mag: None,
+            temp: None,
+        }
     }
 }
 
 fn check_finite_value(v: &toml::Value, path: &str) -> Result<(), FileError> {
     match v {
-        toml::Value::Float(f) if !f.is_finite() => Err(FileError::Invalid(format!("{path} is {f}"))),
-        toml::Value::Array(a) => {
-            a.iter().enumerate().try_for_each(|(i, x)| check_finite_value(x, &format!("{path}[{i}]")))
+        toml::Value::Float(f) if !f.is_finite() => {
+            Err(FileError::Invalid(format!("{path} is {f}")))
         }
+        toml::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_finite_value(x, &format!("{path}[{i}]"))),
         toml::Value::Table(t) => t.iter().try_for_each(|(k, x)| {
-            check_finite_value(x, &if path.is_empty() { k.clone() } else { format!("{path}.{k}") })
+            check_finite_value(
+                x,
+                &if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                },
+            )
         }),
         _ => Ok(()),
     }
@@ -217,9 +237,11 @@ fn check_finite_value(v: &toml::Value, path: &str) -> Result<(), FileError> {
 impl CalibrationFile {
     /// Parses and validates a calibration file's text.
     pub fn parse(text: &str) -> Result<CalibrationFile, FileError> {
-        let value: toml::Value = toml::from_str(text).map_err(|e| FileError::Parse(e.to_string()))?;
+        let value: toml::Value =
+            toml::from_str(text).map_err(|e| FileError::Parse(e.to_string()))?;
         check_finite_value(&value, "")?;
-        let f: CalibrationFile = toml::from_str(text).map_err(|e| FileError::Parse(e.to_string()))?;
+        let f: CalibrationFile =
+            toml::from_str(text).map_err(|e| FileError::Parse(e.to_string()))?;
         if f.format != FORMAT {
             return Err(FileError::Format(format!("format = {:?}", f.format)));
         }
@@ -232,15 +254,23 @@ impl CalibrationFile {
 
     /// Checks the invariants apply relies on: finite numbers, invertible S, spline sizes.
     pub fn validate(&self) -> Result<(), FileError> {
-        for (name, s) in [("accel", &self.accel), ("gyro", &self.gyro), ("mag", &self.mag)] {
+        for (name, s) in [
+            ("accel", &self.accel),
+            ("gyro", &self.gyro),
+            ("mag", &self.mag),
+        ] {
             if let Some(s) = s {
                 let t = s.triad();
                 let det = t.s.determinant();
                 if !(det.is_finite() && det.abs() > 1e-12) {
-                    return Err(FileError::Invalid(format!("[{name}] S is singular (det {det})")));
+                    return Err(FileError::Invalid(format!(
+                        "[{name}] S is singular (det {det})"
+                    )));
                 }
                 if name == "mag" && det <= 0.0 {
-                    return Err(FileError::Invalid("[mag] S has negative determinant (a reflection)".into()));
+                    return Err(FileError::Invalid(
+                        "[mag] S has negative determinant (a reflection)".into(),
+                    ));
                 }
             }
         }
@@ -248,7 +278,9 @@ impl CalibrationFile {
             for (name, s) in [("temp.gyro", &t.gyro), ("temp.accel", &t.accel)] {
                 if let Some(s) = s {
                     if !(s.t_max_c > s.t_min_c) {
-                        return Err(FileError::Invalid(format!("[{name}] t_max_c must exceed t_min_c")));
+                        return Err(FileError::Invalid(format!(
+                            "[{name}] t_max_c must exceed t_min_c"
+                        )));
                     }
                     for (ax, a) in [("x", &s.x), ("y", &s.y), ("z", &s.z)] {
                         if a.coef.len() != a.knots_c.len() + 4 {
@@ -259,7 +291,9 @@ impl CalibrationFile {
                             )));
                         }
                         if a.knots_c.windows(2).any(|w| !(w[1] >= w[0]))
-                            || a.knots_c.iter().any(|k| !(*k > s.t_min_c && *k < s.t_max_c))
+                            || a.knots_c
+                                .iter()
+                                .any(|k| !(*k > s.t_min_c && *k < s.t_max_c))
                         {
                             return Err(FileError::Invalid(format!(
                                 "[{name}.{ax}] knots must be increasing and inside the range"
@@ -277,13 +311,19 @@ impl CalibrationFile {
         self.validate()?;
         let value = toml::Value::try_from(self).map_err(|e| FileError::Invalid(e.to_string()))?;
         check_finite_value(&value, "")?;
-        toml::to_string_pretty(self).map_err(|e| FileError::Invalid(e.to_string()))
+        toml::to_string(self).map_err(|e| FileError::Invalid(e.to_string()))
     }
 }
 
 /// Converts a matrix to rows.
 pub fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
+    // `+ 0.0` turns −0.0 (from inverting a triangular matrix) into 0.0 in the file.
+    let e = |i: usize, j: usize| m[(i, j)] + 0.0;
+    [
+        [e(0, 0), e(0, 1), e(0, 2)],
+        [e(1, 0), e(1, 1), e(1, 2)],
+        [e(2, 0), e(2, 1), e(2, 2)],
+    ]
 }
 
 /// RFC 3339 UTC timestamp of a UNIX time in seconds (civil-from-days, H. Hinnant's algorithm).
@@ -299,5 +339,10 @@ pub fn rfc3339_utc(unix_s: u64) -> String {
     let d = doy - (153 * mp + 2) / 5 + 1;
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", secs / 3600, secs % 3600 / 60, secs % 60)
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        secs / 3600,
+        secs % 3600 / 60,
+        secs % 60
+    )
 }

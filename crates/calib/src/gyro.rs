@@ -60,7 +60,10 @@ pub fn reference_segments(reference: &[[f64; 3]], min_len: usize, trim: usize) -
             i += 1;
         }
         if i - s >= min_len + 2 * trim {
-            out.push(Interval { start: s + trim, end: i - trim });
+            out.push(Interval {
+                start: s + trim,
+                end: i - trim,
+            });
         }
     }
     out
@@ -108,32 +111,10 @@ fn nominal_full() -> DVector<f64> {
     p
 }
 
-/// Fits every parameter not flagged unobservable (first an L2 pass for the observability analysis).
-fn fit_with_observability(
-    prob: &impl Residuals,
-    p0: DVector<f64>,
-    nominal: &DVector<f64>,
-    names: &[&str],
-    initially_free: &[bool],
-    loss: Loss,
-) -> Result<(lsq::Solution, Observability, Vec<String>)> {
-    let mut free = initially_free.to_vec();
-    let l2 = lsq::solve(prob, p0, &free, Loss::L2)?;
-    let obs = observability::analyse(&l2.jacobian, names, &free);
-    let mut p = l2.params.clone();
-    let mut fixed = Vec::new();
-    for (k, name) in names.iter().enumerate() {
-        if obs.unobservable.iter().any(|u| u == name) {
-            free[k] = false;
-            p[k] = nominal[k];
-            fixed.push(name.to_string());
-        }
-    }
-    let sol = if loss == Loss::L2 && fixed.is_empty() { l2 } else { lsq::solve(prob, p, &free, loss)? };
-    Ok((sol, obs, fixed))
-}
-
-fn paper_std(sol: &lsq::Solution, bias_fixed_raw: Option<Vector3<f64>>) -> (Matrix3<f64>, Vector3<f64>) {
+fn paper_std(
+    sol: &lsq::Solution,
+    bias_fixed_raw: Option<Vector3<f64>>,
+) -> (Matrix3<f64>, Vector3<f64>) {
     // Map the 12 parameters (C, B) — or 9 (C) with B = C·raw bias — to (S, B).
     let f = |p: &DVector<f64>| {
         let c = Matrix3::from_row_slice(&p.as_slice()[0..9]);
@@ -158,15 +139,23 @@ fn paper_std(sol: &lsq::Solution, bias_fixed_raw: Option<Vector3<f64>>) -> (Matr
     (s_std, b_std)
 }
 
+type ErrFn<'a> = dyn Fn(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64> + 'a;
+
 /// Rotation-table fit with the reference rate vector (in the IMU mount frame) per segment:
 /// C·Ω̄ᵢ − B = ω_refᵢ, full 3×3 C (scale, misalignment and mount rotation) and B: 12 parameters.
 /// `means[i]` is the mean measured rate of segment i, rad/s.
 pub fn fit_table_vector(means: &[[f64; 3]], reference: &[[f64; 3]], loss: Loss) -> Result<FullFit> {
     if means.len() != reference.len() {
-        return Err(Error::Invalid("segment means and references differ in length".into()));
+        return Err(Error::Invalid(
+            "segment means and references differ in length".into(),
+        ));
     }
     if means.len() < 6 {
-        return Err(Error::TooFew { what: "rate segments", found: means.len(), need: 6 });
+        return Err(Error::TooFew {
+            what: "rate segments",
+            found: means.len(),
+            need: 6,
+        });
     }
     crate::error::check_finite("gyroscope segment means", means)?;
     crate::error::check_finite("reference rates", reference)?;
@@ -174,13 +163,18 @@ pub fn fit_table_vector(means: &[[f64; 3]], reference: &[[f64; 3]], loss: Loss) 
     let r: Vec<Vector3<f64>> = reference.iter().map(|v| Vector3::from(*v)).collect();
     let prob = TableProblem { x: &x, r: &r };
     let nom = nominal_full();
-    let (sol, obs, fixed) = fit_with_observability(&prob, nom.clone(), &nom, &FULL_NAMES, &[true; 12], loss)?;
+    let (sol, obs, fixed) = observability::solve_observable(&prob, &nom, &FULL_NAMES, loss)?;
     let (c, b) = unpack_full(&sol.params);
-    let triad = Triad::from_correction(&c, b).ok_or_else(|| Error::Degenerate("singular gyro correction".into()))?;
+    let triad = Triad::from_correction(&c, b)
+        .ok_or_else(|| Error::Degenerate("singular gyro correction".into()))?;
     let (s_std, b_std) = paper_std(&sol, None);
-    let per_after: Vec<f64> = x.iter().zip(&r).map(|(x, r)| (c * x - b - r).norm()).collect();
+    let per_after: Vec<f64> = x
+        .iter()
+        .zip(&r)
+        .map(|(x, r)| (c * x - b - r).norm())
+        .collect();
     let per_before: Vec<f64> = x.iter().zip(&r).map(|(x, r)| (x - r).norm()).collect();
-    let comp = |f: &dyn Fn(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64>| {
+    let comp = |f: &ErrFn| {
         ResidualStats::of(x.iter().zip(&r).flat_map(|(x, r)| {
             let e = f(x, r);
             [e[0], e[1], e[2]]
@@ -203,7 +197,11 @@ pub fn fit_table_vector(means: &[[f64; 3]], reference: &[[f64; 3]], loss: Loss) 
 /// criterion, so S is lower-triangular like the accelerometer's (nine parameters).
 pub fn fit_table_scalar(means: &[[f64; 3]], rate_abs: &[f64], loss: Loss) -> Result<NormFit> {
     if means.len() < 12 {
-        return Err(Error::TooFew { what: "rate segments", found: means.len(), need: 12 });
+        return Err(Error::TooFew {
+            what: "rate segments",
+            found: means.len(),
+            need: 12,
+        });
     }
     normfit::fit(means, rate_abs, loss)
 }
@@ -287,9 +285,16 @@ fn transitions(
         let w: Vec<Vector3<f64>> = (a..=b).map(|i| Vector3::from(gyro[i]) - bias).collect();
         let dt: Vec<f64> = (a..b).map(|i| t[i + 1] - t[i]).collect();
         if dt.iter().any(|d| *d < 0.0) {
-            return Err(Error::Invalid(format!("time goes backwards near sample {a}")));
+            return Err(Error::Invalid(format!(
+                "time goes backwards near sample {a}"
+            )));
         }
-        tr.push(Transition { g0: gdir[k], g1: gdir[k + 1], w, dt });
+        tr.push(Transition {
+            g0: gdir[k],
+            g1: gdir[k + 1],
+            w,
+            dt,
+        });
     }
     Ok(tr)
 }
@@ -309,7 +314,11 @@ pub fn transition_angles(
     let tr = transitions(gyro, t, acc_cal, intervals, bias_raw)?;
     Ok(tr
         .iter()
-        .map(|tr| ImuTkProblem::rotation(tr, c).inverse_transform_vector(&tr.g0).angle(&tr.g1))
+        .map(|tr| {
+            ImuTkProblem::rotation(tr, c)
+                .inverse_transform_vector(&tr.g0)
+                .angle(&tr.g1)
+        })
         .collect())
 }
 
@@ -328,14 +337,23 @@ pub fn fit_imu_tk(
 ) -> Result<FullFit> {
     let n = gyro.len();
     if t.len() != n || acc_cal.len() != n {
-        return Err(Error::Invalid("gyro, time and accelerometer columns differ in length".into()));
+        return Err(Error::Invalid(
+            "gyro, time and accelerometer columns differ in length".into(),
+        ));
     }
     crate::error::check_finite("gyroscope", gyro)?;
     if let Some(i) = t.iter().position(|v| !v.is_finite()) {
-        return Err(Error::NonFinite { what: "time", index: i });
+        return Err(Error::NonFinite {
+            what: "time",
+            index: i,
+        });
     }
     if intervals.len() < 5 {
-        return Err(Error::TooFew { what: "static poses (for 9 gyro parameters)", found: intervals.len(), need: 5 });
+        return Err(Error::TooFew {
+            what: "static poses (for 9 gyro parameters)",
+            found: intervals.len(),
+            need: 5,
+        });
     }
     let mut bias = Vector3::zeros();
     let mut cnt = 0usize;
@@ -348,15 +366,19 @@ pub fn fit_imu_tk(
     bias /= cnt.max(1) as f64;
     let tr = transitions(gyro, t, acc_cal, intervals, &bias)?;
     if tr.len() < 4 {
-        return Err(Error::TooFew { what: "transitions between static poses", found: tr.len(), need: 4 });
+        return Err(Error::TooFew {
+            what: "transitions between static poses",
+            found: tr.len(),
+            need: 4,
+        });
     }
     let prob = ImuTkProblem { tr };
     let nom = DVector::from_row_slice(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
     let names = &FULL_NAMES[..9];
-    let (sol, obs, fixed) = fit_with_observability(&prob, nom.clone(), &nom, names, &[true; 9], loss)?;
+    let (sol, obs, fixed) = observability::solve_observable(&prob, &nom, names, loss)?;
     let c = Matrix3::from_row_slice(sol.params.as_slice());
-    let triad =
-        Triad::from_correction(&c, c * bias).ok_or_else(|| Error::Degenerate("singular gyro correction".into()))?;
+    let triad = Triad::from_correction(&c, c * bias)
+        .ok_or_else(|| Error::Degenerate("singular gyro correction".into()))?;
     let angle = |p: &DVector<f64>| -> Vec<f64> {
         let c = Matrix3::from_row_slice(p.as_slice());
         prob.tr

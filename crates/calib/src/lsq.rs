@@ -94,6 +94,10 @@ const CAUCHY_K: f64 = 2.385;
 pub trait Residuals {
     /// Number of residuals.
     fn len(&self) -> usize;
+    /// True if there are no residuals.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
     /// Writes r(p) into `r` and, when asked, ∂r/∂p into `jac` (len × params).
     fn eval(&self, p: &DVector<f64>, r: &mut DVector<f64>, jac: Option<&mut DMatrix<f64>>);
 }
@@ -130,15 +134,18 @@ impl Solution {
 /// Median absolute deviation about zero, scaled to a Gaussian standard deviation.
 pub fn robust_scale(r: &DVector<f64>) -> f64 {
     let mut a: Vec<f64> = r.iter().map(|v| v.abs()).collect();
-    a.sort_by(f64::total_cmp);
     let n = a.len();
     if n == 0 {
         return 0.0;
     }
+    // Selection instead of a sort: O(n), this runs on a million magnetometer residuals.
+    let (_, hi, _) = a.select_nth_unstable_by(n / 2, f64::total_cmp);
+    let hi = *hi;
     let med = if n % 2 == 1 {
-        a[n / 2]
+        hi
     } else {
-        0.5 * (a[n / 2 - 1] + a[n / 2])
+        let lo = a[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lo + hi)
     };
     1.4826 * med
 }
@@ -147,23 +154,33 @@ pub fn robust_scale(r: &DVector<f64>) -> f64 {
 ///
 /// First an L2 solve (the starting point may be far off, so a robust scale would be meaningless),
 /// then IRLS rounds with the weights of `loss` until the parameters settle.
-pub fn solve(model: &impl Residuals, p0: DVector<f64>, free: &[bool], loss: Loss) -> Result<Solution> {
+pub fn solve(
+    model: &impl Residuals,
+    p0: DVector<f64>,
+    free: &[bool],
+    loss: Loss,
+) -> Result<Solution> {
     let m = model.len();
     let np = p0.len();
-    let idx: Vec<usize> = (0..np).filter(|&i| free.get(i).copied().unwrap_or(true)).collect();
+    let idx: Vec<usize> = (0..np)
+        .filter(|&i| free.get(i).copied().unwrap_or(true))
+        .collect();
     let nf = idx.len();
     if m <= nf {
-        return Err(Error::TooFew { what: "residuals for the free parameters", found: m, need: nf + 1 });
+        return Err(Error::TooFew {
+            what: "residuals for the free parameters",
+            found: m,
+            need: nf + 1,
+        });
     }
     let mut p = p0;
     let mut w = DVector::from_element(m, 1.0);
     let mut iterations = lm(model, &mut p, &idx, &w)?;
     let mut r = DVector::zeros(m);
-    let mut scale = 0.0;
     if loss != Loss::L2 {
         for _round in 0..50 {
             model.eval(&p, &mut r, None);
-            scale = robust_scale(&r).max(f64::MIN_POSITIVE);
+            let scale = robust_scale(&r).max(f64::MIN_POSITIVE);
             for i in 0..m {
                 w[i] = loss.weight(r[i] / scale);
             }
@@ -180,20 +197,42 @@ pub fn solve(model: &impl Residuals, p0: DVector<f64>, free: &[bool], loss: Loss
     if !r.iter().all(|v| v.is_finite()) || !p.iter().all(|v| v.is_finite()) {
         return Err(Error::Solver("non-finite residuals at the solution".into()));
     }
-    if loss == Loss::L2 {
-        scale = (r.norm_squared() / (m - nf) as f64).sqrt();
-    } else {
-        scale = robust_scale(&r);
-    }
+    let scale = final_scale(&r, nf, loss);
     let covariance = covariance(&jac, &r, &idx, loss, scale);
-    Ok(Solution { params: p, residuals: r, weights: w, jacobian: jac, covariance, scale, iterations })
+    Ok(Solution {
+        params: p,
+        residuals: r,
+        weights: w,
+        jacobian: jac,
+        covariance,
+        scale,
+        iterations,
+    })
+}
+
+/// Residual scale for the covariance. An L1 fit interpolates as many residuals as it has
+/// parameters, so with few observations the MAD collapses towards 0; the residual RMS over the
+/// degrees of freedom is then the better (and larger) estimate.
+fn final_scale(r: &DVector<f64>, nf: usize, loss: Loss) -> f64 {
+    let dof = r.len().saturating_sub(nf).max(1) as f64;
+    let rms = (r.norm_squared() / dof).sqrt();
+    match loss {
+        Loss::L2 => rms,
+        Loss::L1 => robust_scale(r).max(rms),
+        _ => robust_scale(r),
+    }
 }
 
 /// M-estimator sandwich covariance s² · [Σψ²/(m−p)] / [mean ψ']² · (JᵀJ)⁻¹ (Huber 1981, §7.6);
 /// reduces to σ̂²(JᵀJ)⁻¹ for L2. For L1, ψ' is a delta function, so the Gaussian-consistent
 /// asymptotic LAD variance (π/2)·s² is used instead.
-fn covariance(jac: &DMatrix<f64>, r: &DVector<f64>, idx: &[usize], loss: Loss, scale: f64) -> DMatrix<f64> {
-    let m = r.len();
+fn covariance(
+    jac: &DMatrix<f64>,
+    r: &DVector<f64>,
+    idx: &[usize],
+    loss: Loss,
+    scale: f64,
+) -> DMatrix<f64> {
     let np = jac.ncols();
     let nf = idx.len();
     let jf = jac.select_columns(idx);
@@ -202,24 +241,7 @@ fn covariance(jac: &DMatrix<f64>, r: &DVector<f64>, idx: &[usize], loss: Loss, s
     let Some(inv) = jtj.try_inverse() else {
         return out;
     };
-    let factor = match loss {
-        Loss::L2 => r.norm_squared() / (m - nf) as f64,
-        Loss::L1 => std::f64::consts::FRAC_PI_2 * scale * scale,
-        _ => {
-            if scale <= 0.0 {
-                0.0
-            } else {
-                let (mut s2, mut d) = (0.0, 0.0);
-                for v in r.iter() {
-                    let (psi, dpsi) = loss.psi(v / scale);
-                    s2 += psi * psi;
-                    d += dpsi;
-                }
-                let d = d / m as f64;
-                if d <= 0.0 { 0.0 } else { scale * scale * s2 / (m - nf) as f64 / (d * d) }
-            }
-        }
-    };
+    let factor = covariance_factor(r, nf, loss, scale);
     for (a, &ia) in idx.iter().enumerate() {
         for (b, &ib) in idx.iter().enumerate() {
             out[(ia, ib)] = factor * inv[(a, b)];
@@ -235,19 +257,53 @@ pub fn covariance_at(model: &impl Residuals, p: &DVector<f64>, loss: Loss) -> (D
     let mut jac = DMatrix::zeros(m, p.len());
     model.eval(p, &mut r, Some(&mut jac));
     let idx: Vec<usize> = (0..p.len()).collect();
-    let scale = if loss == Loss::L2 {
-        (r.norm_squared() / (m.saturating_sub(p.len())).max(1) as f64).sqrt()
-    } else {
-        robust_scale(&r)
-    };
+    let scale = final_scale(&r, p.len(), loss);
     if m <= p.len() {
         return (DMatrix::zeros(p.len(), p.len()), scale);
     }
     (covariance(&jac, &r, &idx, loss, scale), scale)
 }
 
+/// The factor f with covariance = f · (JᵀJ)⁻¹ (see [`solve`]) for residuals `r` of a fit with
+/// `nf` free parameters and robust scale `scale`.
+pub fn covariance_factor(r: &DVector<f64>, nf: usize, loss: Loss, scale: f64) -> f64 {
+    let m = r.len();
+    let dof = m.saturating_sub(nf).max(1) as f64;
+    match loss {
+        Loss::L2 => r.norm_squared() / dof,
+        Loss::L1 => std::f64::consts::FRAC_PI_2 * scale * scale,
+        _ => {
+            if scale <= 0.0 {
+                return 0.0;
+            }
+            let (mut s2, mut d) = (0.0, 0.0);
+            for v in r.iter() {
+                let (psi, dpsi) = loss.psi(v / scale);
+                s2 += psi * psi;
+                d += dpsi;
+            }
+            let d = d / m as f64;
+            if d <= 0.0 {
+                0.0
+            } else {
+                scale * scale * s2 / dof / (d * d)
+            }
+        }
+    }
+}
+
+/// Public form of the residual scale used for covariances.
+pub fn scale_for(r: &DVector<f64>, nf: usize, loss: Loss) -> f64 {
+    final_scale(r, nf, loss)
+}
+
 /// Levenberg–Marquardt on Σ wᵢ rᵢ² over the parameters `idx`. Returns the iteration count.
-fn lm(model: &impl Residuals, p: &mut DVector<f64>, idx: &[usize], w: &DVector<f64>) -> Result<usize> {
+fn lm(
+    model: &impl Residuals,
+    p: &mut DVector<f64>,
+    idx: &[usize],
+    w: &DVector<f64>,
+) -> Result<usize> {
     let m = model.len();
     let np = p.len();
     let mut r = DVector::zeros(m);
@@ -256,7 +312,9 @@ fn lm(model: &impl Residuals, p: &mut DVector<f64>, idx: &[usize], w: &DVector<f
     model.eval(p, &mut r, Some(&mut jac));
     let mut c = cost(&r);
     if !c.is_finite() {
-        return Err(Error::Solver("non-finite residuals at the starting point".into()));
+        return Err(Error::Solver(
+            "non-finite residuals at the starting point".into(),
+        ));
     }
     let mut lambda = 1e-3;
     let mut trial_r = DVector::zeros(m);
@@ -312,7 +370,10 @@ fn lm(model: &impl Residuals, p: &mut DVector<f64>, idx: &[usize], w: &DVector<f
 }
 
 /// Central-difference Jacobian of `f` at `p` (for propagating covariances through re-parametrisations).
-pub fn numeric_jacobian(f: impl Fn(&DVector<f64>) -> DVector<f64>, p: &DVector<f64>) -> DMatrix<f64> {
+pub fn numeric_jacobian(
+    f: impl Fn(&DVector<f64>) -> DVector<f64>,
+    p: &DVector<f64>,
+) -> DMatrix<f64> {
     let y0 = f(p);
     let mut j = DMatrix::zeros(y0.len(), p.len());
     for k in 0..p.len() {

@@ -64,6 +64,10 @@ pub struct MagFit {
     pub constrained: bool,
     /// Number of samples.
     pub n: usize,
+    /// Loss of the geometric refinement, if one was applied ([`refine`]).
+    pub refined: Option<Loss>,
+    /// Samples left out of the final refinement as gross outliers ([`fit_robust`]).
+    pub rejected: usize,
 }
 
 type V10 = SVector<f64, 10>;
@@ -91,7 +95,11 @@ struct Norm {
 
 fn check(samples: &[[f64; 3]]) -> Result<()> {
     if samples.len() < MIN_SAMPLES {
-        return Err(Error::TooFew { what: "magnetometer samples", found: samples.len(), need: MIN_SAMPLES });
+        return Err(Error::TooFew {
+            what: "magnetometer samples",
+            found: samples.len(),
+            need: MIN_SAMPLES,
+        });
     }
     crate::error::check_finite("magnetometer", samples)
 }
@@ -106,7 +114,10 @@ fn normalisation(samples: &[[f64; 3]], robust: bool) -> Result<Norm> {
         };
         Vector3::new(med(0), med(1), med(2))
     } else {
-        samples.iter().fold(Vector3::zeros(), |a, s| a + Vector3::from(*s)) / n
+        samples
+            .iter()
+            .fold(Vector3::zeros(), |a, s| a + Vector3::from(*s))
+            / n
     };
     let mut cov = Matrix3::zeros();
     for s in samples {
@@ -123,13 +134,19 @@ fn normalisation(samples: &[[f64; 3]], robust: bool) -> Result<Norm> {
         )));
     }
     let sigma = if robust {
-        let mut d: Vec<f64> = samples.iter().map(|s| (Vector3::from(*s) - mu).norm()).collect();
+        let mut d: Vec<f64> = samples
+            .iter()
+            .map(|s| (Vector3::from(*s) - mu).norm())
+            .collect();
         d.sort_by(f64::total_cmp);
         d[d.len() / 2]
     } else {
         (cov.trace()).sqrt()
     };
-    Ok(Norm { mu, sigma: sigma.max(f64::MIN_POSITIVE) })
+    Ok(Norm {
+        mu,
+        sigma: sigma.max(f64::MIN_POSITIVE),
+    })
 }
 
 /// Symmetric square root of a symmetric positive-definite matrix (None if not PD).
@@ -247,7 +264,10 @@ fn l1_lp(d: &[V10], dd: bool) -> Result<V10> {
     for qi in q.iter_mut().skip(10).take(n) {
         *qi = 1.0;
     }
-    let cones = [SupportedConeT::ZeroConeT(1), SupportedConeT::NonnegativeConeT(rowi - 1)];
+    let cones = [
+        SupportedConeT::ZeroConeT(1),
+        SupportedConeT::NonnegativeConeT(rowi - 1),
+    ];
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
@@ -258,7 +278,11 @@ fn l1_lp(d: &[V10], dd: bool) -> Result<V10> {
     solver.solve();
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        s => return Err(Error::Solver(format!("clarabel: L1 ellipsoid LP ended with {s:?}"))),
+        s => {
+            return Err(Error::Solver(format!(
+                "clarabel: L1 ellipsoid LP ended with {s:?}"
+            )));
+        }
     }
     Ok(V10::from_column_slice(&solver.solution.x[0..10]))
 }
@@ -267,14 +291,19 @@ fn l1_lp(d: &[V10], dd: bool) -> Result<V10> {
 pub fn fit_l1(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
     check(samples)?;
     let nm = normalisation(samples, true)?;
-    let d: Vec<V10> = samples.iter().map(|s| row(&((Vector3::from(*s) - nm.mu) / nm.sigma))).collect();
+    let d: Vec<V10> = samples
+        .iter()
+        .map(|s| row(&((Vector3::from(*s) - nm.mu) / nm.sigma)))
+        .collect();
     let v = l1_lp(&d, false)?;
     if let Some((l, b)) = ellipsoid(&v, &nm) {
         return finish(samples, l, b, field_ut, Method::L1, false, Loss::L1);
     }
     let v = l1_lp(&d, true)?;
     let (l, b) = ellipsoid(&v, &nm).ok_or_else(|| {
-        Error::Degenerate("no ellipsoid fits the magnetometer data even with M constrained definite".into())
+        Error::Degenerate(
+            "no ellipsoid fits the magnetometer data even with M constrained definite".into(),
+        )
     })?;
     finish(samples, l, b, field_ut, Method::L1, true, Loss::L1)
 }
@@ -312,7 +341,11 @@ impl Residuals for Geometric<'_> {
                     j[(i, a)] = gb[a];
                 }
                 for (k, &(a, c)) in SYM.iter().enumerate() {
-                    j[(i, 3 + k)] = if a == c { u[a] * d[a] / n } else { (u[a] * d[c] + u[c] * d[a]) / n };
+                    j[(i, 3 + k)] = if a == c {
+                        u[a] * d[a] / n
+                    } else {
+                        (u[a] * d[c] + u[c] * d[a]) / n
+                    };
                 }
             }
         }
@@ -335,7 +368,35 @@ fn finish(
     for (k, &(i, j)) in SYM.iter().enumerate() {
         p[3 + k] = l[(i, j)];
     }
-    let (cov, _) = lsq::covariance_at(&Geometric { x: &xs }, &p, loss);
+    // Streamed JᵀJ (9×9, stack) instead of a samples × 9 Jacobian: a million samples stay cheap.
+    let mut jtj = SMatrix::<f64, 9, 9>::zeros();
+    let mut r = DVector::zeros(xs.len());
+    for (i, x) in xs.iter().enumerate() {
+        let d = x - b;
+        let u = l * d;
+        let n = u.norm().max(f64::MIN_POSITIVE);
+        r[i] = n - 1.0;
+        let gb = -(l * u) / n;
+        let mut row = SVector::<f64, 9>::zeros();
+        for a in 0..3 {
+            row[a] = gb[a];
+        }
+        for (k, &(a, c)) in SYM.iter().enumerate() {
+            row[3 + k] = if a == c {
+                u[a] * d[a] / n
+            } else {
+                (u[a] * d[c] + u[c] * d[a]) / n
+            };
+        }
+        jtj.syger(1.0, &row, &row, 1.0);
+    }
+    jtj.fill_upper_triangle_with_lower_triangle();
+    let scale = lsq::scale_for(&r, 9, loss);
+    let factor = lsq::covariance_factor(&r, 9, loss, scale);
+    let cov: DMatrix<f64> = match jtj.try_inverse() {
+        Some(inv) => DMatrix::from_fn(9, 9, |i, j| factor * inv[(i, j)]),
+        None => DMatrix::zeros(9, 9),
+    };
     let f = field_ut.unwrap_or(1.0);
     let to_paper = |p: &DVector<f64>| {
         let (l, b) = unpack_geo(p);
@@ -347,7 +408,7 @@ fn finish(
         DVector::from_vec(v)
     };
     let jp = lsq::numeric_jacobian(to_paper, &p);
-    let cp = &jp * cov * jp.transpose();
+    let cp = &jp * &cov * jp.transpose();
     let mut s_std = Matrix3::zeros();
     for i in 0..3 {
         for k in 0..3 {
@@ -356,8 +417,9 @@ fn finish(
     }
     let b_std = Vector3::new(cp[(9, 9)], cp[(10, 10)], cp[(11, 11)]).map(|v| v.max(0.0).sqrt());
     let lf = l * f;
-    let triad = Triad::from_correction(&lf, lf * b).ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
-    let norms: Vec<f64> = xs.iter().map(|x| (l * (x - b)).norm()).collect();
+    let triad = Triad::from_correction(&lf, lf * b)
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let norms: Vec<f64> = r.iter().map(|v| v + 1.0).collect();
     let raw: Vec<f64> = xs.iter().map(|x| x.norm()).collect();
     let mean_raw = raw.iter().sum::<f64>() / raw.len() as f64;
     Ok(MagFit {
@@ -372,7 +434,108 @@ fn finish(
         method,
         constrained,
         n: samples.len(),
+        refined: None,
+        rejected: 0,
     })
+}
+
+/// Geometric refinement of an algebraic fit: minimises Σ ρ(‖L(mᵢ − b)‖ − 1) over the hard iron b and
+/// the symmetric soft iron L, starting from `start`. The algebraic residual weights samples by the
+/// ellipsoid's local scale; the geometric one is the quantity the user cares about (the field
+/// norm). With `Loss::Huber` it keeps the L1 start's resistance to gross outliers. If the optimum
+/// left the positive-definite set the start is returned unchanged.
+pub fn refine(samples: &[[f64; 3]], start: &MagFit, loss: Loss) -> Result<MagFit> {
+    check(samples)?;
+    let f = start.field_ut.unwrap_or(1.0);
+    let c = start
+        .triad
+        .correction()
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let l = c / f;
+    let b = c
+        .try_inverse()
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?
+        * start.triad.b;
+    let xs: Vec<Vector3<f64>> = samples.iter().map(|s| Vector3::from(*s)).collect();
+    let mut p = DVector::zeros(9);
+    p.rows_mut(0, 3).copy_from(&b);
+    for (k, &(i, j)) in SYM.iter().enumerate() {
+        p[3 + k] = 0.5 * (l[(i, j)] + l[(j, i)]);
+    }
+    let sol = lsq::solve(&Geometric { x: &xs }, p, &[true; 9], loss)?;
+    let (l2, b2) = unpack_geo(&sol.params);
+    if l2.symmetric_eigenvalues().min() <= 0.0 || !l2.iter().all(|v| v.is_finite()) {
+        return Ok(start.clone());
+    }
+    let mut out = finish(
+        samples,
+        l2,
+        b2,
+        start.field_ut,
+        start.method,
+        start.constrained,
+        loss,
+    )?;
+    out.refined = Some(loss);
+    Ok(out)
+}
+
+/// Residuals beyond this many robust standard deviations count as gross outliers in [`fit_robust`].
+pub const OUTLIER_SIGMAS: f64 = 10.0;
+
+/// The default magnetometer fit: robust first, efficient last. The L1 algebraic LP gives a start
+/// that gross outliers cannot move; a geometric Huber refinement follows; samples whose norm
+/// residual then exceeds 10 robust standard deviations are set aside (gross spikes only: hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good samples) and a
+/// final geometric least-squares refinement on the rest minimises the norm spread itself.
+/// Statistics in the result are over all samples.
+pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
+    let start = fit_l1(samples, field_ut)?;
+    let hub = refine(samples, &start, Loss::Huber)?;
+    let c = hub
+        .triad
+        .correction()
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let f = field_ut.unwrap_or(1.0);
+    let r: DVector<f64> = DVector::from_iterator(
+        samples.len(),
+        samples
+            .iter()
+            .map(|m| (c * Vector3::from(*m) - hub.triad.b).norm() / f - 1.0),
+    );
+    let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
+    let inliers: Vec<[f64; 3]> = samples
+        .iter()
+        .zip(r.iter())
+        .filter(|(_, e)| e.abs() <= lim)
+        .map(|(m, _)| *m)
+        .collect();
+    if inliers.len() < MIN_SAMPLES {
+        return Ok(hub);
+    }
+    let fin = refine(&inliers, &hub, Loss::L2)?;
+    let c = fin
+        .triad
+        .correction()
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let l = c / f;
+    let b = c
+        .try_inverse()
+        .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?
+        * fin.triad.b;
+    let mut out = finish(
+        samples,
+        l,
+        b,
+        field_ut,
+        Method::L1,
+        start.constrained,
+        Loss::Huber,
+    )?;
+    out.s_std = fin.s_std;
+    out.b_std = fin.b_std;
+    out.refined = Some(Loss::L2);
+    out.rejected = samples.len() - inliers.len();
+    Ok(out)
 }
 
 /// std(v)/mean(v): the peers' magnetometer metric.

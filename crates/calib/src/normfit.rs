@@ -96,30 +96,21 @@ fn nominal() -> DVector<f64> {
 /// nominal value (unit scale, no coupling, no offset) and named in the result.
 pub fn fit(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<NormFit> {
     if x.len() != targets.len() {
-        return Err(Error::Invalid("observations and targets differ in length".into()));
+        return Err(Error::Invalid(
+            "observations and targets differ in length".into(),
+        ));
     }
     crate::error::check_finite("observations", x)?;
     if let Some(i) = targets.iter().position(|t| !t.is_finite() || *t < 0.0) {
-        return Err(Error::NonFinite { what: "reference norms", index: i });
+        return Err(Error::NonFinite {
+            what: "reference norms",
+            index: i,
+        });
     }
     let xs: Vec<Vector3<f64>> = x.iter().map(|v| Vector3::from(*v)).collect();
     let prob = NormProblem { x: &xs, t: targets };
-    let mut free = [true; 9];
-    let l2 = lsq::solve(&prob, nominal(), &free, Loss::L2)?;
-    let obs = observability::analyse(&l2.jacobian, &PARAM_NAMES, &free);
-    let mut fixed = Vec::new();
-    let mut p0 = l2.params.clone();
-    if !obs.unobservable.is_empty() {
-        let nom = nominal();
-        for (k, name) in PARAM_NAMES.iter().enumerate() {
-            if obs.unobservable.iter().any(|u| u == name) {
-                free[k] = false;
-                p0[k] = nom[k];
-                fixed.push(name.to_string());
-            }
-        }
-    }
-    let sol = lsq::solve(&prob, p0, &free, loss)?;
+    let (sol, obs, fixed) = observability::solve_observable(&prob, &nominal(), &PARAM_NAMES, loss)?;
+
     let (c, b) = unpack(&sol.params);
     let triad = Triad::from_correction(&c, b)
         .ok_or_else(|| Error::Degenerate("fitted correction matrix is singular".into()))?;
@@ -159,8 +150,18 @@ pub fn fit(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<NormFit> {
 pub fn leave_one_out_rms(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<f64> {
     let mut s2 = 0.0;
     for i in 0..x.len() {
-        let xi: Vec<[f64; 3]> = x.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, v)| *v).collect();
-        let ti: Vec<f64> = targets.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, v)| *v).collect();
+        let xi: Vec<[f64; 3]> = x
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(_, v)| *v)
+            .collect();
+        let ti: Vec<f64> = targets
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(_, v)| *v)
+            .collect();
         let f = fit(&xi, &ti, loss)?;
         let c = f.triad.correction().unwrap_or_else(Matrix3::identity);
         let r = (c * Vector3::from(x[i]) - f.triad.b).norm() - targets[i];

@@ -62,7 +62,9 @@ impl CubicSpline {
     pub fn eval(&self, x: f64) -> f64 {
         let k = full_knots(self.lo, self.hi, &self.interior);
         let (i0, n) = basis(&k, x);
-        (0..4).map(|j| n[j] * self.coef.get(i0 + j).copied().unwrap_or(0.0)).sum()
+        (0..4)
+            .map(|j| n[j] * self.coef.get(i0 + j).copied().unwrap_or(0.0))
+            .sum()
     }
 
     /// Basis row (all coefficients) at `x`.
@@ -70,16 +72,21 @@ impl CubicSpline {
         let k = full_knots(lo, hi, interior);
         let (i0, n) = basis(&k, x);
         let mut row = vec![0.0; interior.len() + 4];
-        for j in 0..4 {
-            row[i0 + j] = n[j];
-        }
+        row[i0..i0 + 4].copy_from_slice(&n);
         row
     }
 }
 
 /// Weighted least-squares fit; returns the spline and (BᵀWB)⁻¹, or None when singular
 /// (a knot interval without data).
-pub fn fit(x: &[f64], y: &[f64], w: &[f64], lo: f64, hi: f64, interior: &[f64]) -> Option<(CubicSpline, DMatrix<f64>)> {
+pub fn fit(
+    x: &[f64],
+    y: &[f64],
+    w: &[f64],
+    lo: f64,
+    hi: f64,
+    interior: &[f64],
+) -> Option<(CubicSpline, DMatrix<f64>)> {
     let nb = interior.len() + 4;
     let mut ata = DMatrix::<f64>::zeros(nb, nb);
     let mut aty = DVector::<f64>::zeros(nb);
@@ -100,5 +107,13 @@ pub fn fit(x: &[f64], y: &[f64], w: &[f64], lo: f64, hi: f64, interior: &[f64]) 
         return None;
     }
     let c = &inv * aty;
-    Some((CubicSpline { lo, hi, interior: interior.to_vec(), coef: c.iter().copied().collect() }, inv))
+    Some((
+        CubicSpline {
+            lo,
+            hi,
+            interior: interior.to_vec(),
+            coef: c.iter().copied().collect(),
+        },
+        inv,
+    ))
 }

@@ -28,6 +28,11 @@ impl ResidualStats {
         if n == 0 {
             return ResidualStats::default();
         }
-        ResidualStats { n, rms: (s2 / n as f64).sqrt(), mean: s / n as f64, max_abs: mx }
+        ResidualStats {
+            n,
+            rms: (s2 / n as f64).sqrt(),
+            mean: s / n as f64,
+            max_abs: mx,
+        }
     }
 }

@@ -65,10 +65,15 @@ fn knots_at_quantiles(t: &[f64], m: usize) -> Vec<f64> {
 /// `relative` selects the accelerometer policy (see [`TempFit::reference_c`]).
 pub fn fit(temp_c: &[f64], values: &[[f64; 3]], relative: bool) -> Result<TempFit> {
     if temp_c.len() != values.len() {
-        return Err(Error::Invalid("temperature and sensor columns differ in length".into()));
+        return Err(Error::Invalid(
+            "temperature and sensor columns differ in length".into(),
+        ));
     }
     if let Some(i) = temp_c.iter().position(|v| !v.is_finite()) {
-        return Err(Error::NonFinite { what: "temperature", index: i });
+        return Err(Error::NonFinite {
+            what: "temperature",
+            index: i,
+        });
     }
     crate::error::check_finite("sensor", values)?;
     let n = temp_c.len();
@@ -97,11 +102,19 @@ pub fn fit(temp_c: &[f64], values: &[[f64; 3]], relative: bool) -> Result<TempFi
         .map(|(t, v, c)| (t / c as f64, v.map(|x| x / c as f64), c))
         .collect();
     if bins.len() < 2 * FOLDS + 4 {
-        return Err(Error::TooFew { what: "occupied temperature bins", found: bins.len(), need: 2 * FOLDS + 4 });
+        return Err(Error::TooFew {
+            what: "occupied temperature bins",
+            found: bins.len(),
+            need: 2 * FOLDS + 4,
+        });
     }
     let tb: Vec<f64> = bins.iter().map(|b| b.0).collect();
     let wb: Vec<f64> = bins.iter().map(|b| b.2 as f64).collect();
-    let reference_c = if relative { Some(temp_c.iter().sum::<f64>() / n as f64) } else { None };
+    let reference_c = if relative {
+        Some(temp_c.iter().sum::<f64>() / n as f64)
+    } else {
+        None
+    };
     let max_knots = MAX_KNOTS.min(bins.len() / 4 - 4);
     let mut axes = Vec::new();
     for a in 0..3 {
@@ -127,7 +140,9 @@ pub fn fit(temp_c: &[f64], values: &[[f64; 3]], relative: bool) -> Result<TempFi
             }
             cv_rms.push(if ok { (se / sw).sqrt() } else { f64::MAX });
         }
-        let best = (0..cv_rms.len()).min_by(|&i, &j| cv_rms[i].total_cmp(&cv_rms[j])).unwrap_or(0);
+        let best = (0..cv_rms.len())
+            .min_by(|&i, &j| cv_rms[i].total_cmp(&cv_rms[j]))
+            .unwrap_or(0);
         let knots = knots_at_quantiles(&tb, best);
         let (s, inv) = spline::fit(&tb, &yb, &wb, lo, hi, &knots)
             .ok_or_else(|| Error::Degenerate("temperature spline system is singular".into()))?;
@@ -137,7 +152,11 @@ pub fn fit(temp_c: &[f64], values: &[[f64; 3]], relative: bool) -> Result<TempFi
         let mut max_se = 0.0f64;
         for k in 0..=100 {
             let t = lo + (hi - lo) * k as f64 / 100.0;
-            let r = DMatrix::from_row_slice(1, s.coef.len(), &CubicSpline::design_row(lo, hi, &knots, t));
+            let r = DMatrix::from_row_slice(
+                1,
+                s.coef.len(),
+                &CubicSpline::design_row(lo, hi, &knots, t),
+            );
             let v = (&r * &inv * r.transpose())[0] * sigma2;
             max_se = max_se.max(v.max(0.0).sqrt());
         }
@@ -147,23 +166,50 @@ pub fn fit(temp_c: &[f64], values: &[[f64; 3]], relative: bool) -> Result<TempFi
             let ms = (0..r.len()).map(|i| wb[i] * r[i] * r[i]).sum::<f64>() / sw;
             let mean = (0..r.len()).map(|i| wb[i] * r[i]).sum::<f64>() / sw;
             let mx = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            ResidualStats { n: r.len(), rms: ms.sqrt(), mean, max_abs: mx }
+            ResidualStats {
+                n: r.len(),
+                rms: ms.sqrt(),
+                mean,
+                max_abs: mx,
+            }
         };
         let before: Vec<f64> = yb.iter().map(|y| y - level).collect();
-        let cv_rms = cv_rms.into_iter().map(|v| if v == f64::MAX { -1.0 } else { v }).collect();
-        axes.push(AxisFit { spline: s, cv_rms, max_std_error: max_se, after: weighted(&resid), before: weighted(&before) });
+        let cv_rms = cv_rms
+            .into_iter()
+            .map(|v| if v == f64::MAX { -1.0 } else { v })
+            .collect();
+        axes.push(AxisFit {
+            spline: s,
+            cv_rms,
+            max_std_error: max_se,
+            after: weighted(&resid),
+            before: weighted(&before),
+        });
     }
     let axes: [AxisFit; 3] = axes
         .try_into()
         .map_err(|_| Error::Solver("internal: three axes expected".into()))?;
-    Ok(TempFit { axes, t_min: lo, t_max: hi, reference_c, bins, n })
+    Ok(TempFit {
+        axes,
+        t_min: lo,
+        t_max: hi,
+        reference_c,
+        bins,
+        n,
+    })
 }
 
 impl TempFit {
     /// The bias to subtract at temperature `t_c` (sensor units) and whether `t_c` was outside the
     /// calibrated range (then the end value is used).
     pub fn bias(&self, t_c: f64) -> ([f64; 3], bool) {
-        bias_from(&self.axes.clone().map(|a| a.spline), self.t_min, self.t_max, self.reference_c, t_c)
+        bias_from(
+            &self.axes.clone().map(|a| a.spline),
+            self.t_min,
+            self.t_max,
+            self.reference_c,
+            t_c,
+        )
     }
 }
 
@@ -176,7 +222,11 @@ pub fn bias_from(
     t_c: f64,
 ) -> ([f64; 3], bool) {
     let clamped = !(t_c >= t_min && t_c <= t_max);
-    let t = if t_c.is_finite() { t_c.clamp(t_min, t_max) } else { 0.5 * (t_min + t_max) };
+    let t = if t_c.is_finite() {
+        t_c.clamp(t_min, t_max)
+    } else {
+        0.5 * (t_min + t_max)
+    };
     let mut out = [0.0; 3];
     for a in 0..3 {
         out[a] = splines[a].eval(t) - reference_c.map(|r| splines[a].eval(r)).unwrap_or(0.0);

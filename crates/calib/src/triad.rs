@@ -17,7 +17,10 @@ pub struct Triad {
 impl Triad {
     /// The identity model (no correction).
     pub fn identity() -> Triad {
-        Triad { s: Matrix3::identity(), b: Vector3::zeros() }
+        Triad {
+            s: Matrix3::identity(),
+            b: Vector3::zeros(),
+        }
     }
 
     /// Builds the model from the correction `true = C · measured − B`, i.e. S = C⁻¹.
@@ -37,7 +40,11 @@ impl Triad {
 
     /// Scale factor of each sensing axis: the norm of the rows of S (row i = sᵢ · unit axis i).
     pub fn axis_scales(&self) -> Vector3<f64> {
-        Vector3::new(self.s.row(0).norm(), self.s.row(1).norm(), self.s.row(2).norm())
+        Vector3::new(
+            self.s.row(0).norm(),
+            self.s.row(1).norm(),
+            self.s.row(2).norm(),
+        )
     }
 
     /// Non-orthogonality of the sensing axes: 90° minus the angle between axes (x,y), (x,z),

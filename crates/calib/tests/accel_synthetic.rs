@@ -12,7 +12,12 @@ const G: f64 = 9.81;
 /// Noise of one pose mean, m/s² (MMA8451Q ≈ 1.3 mg/√Hz·… averaged over ~1 s).
 const SIGMA: f64 = 0.002;
 
-fn poses(seed: u64, n: usize, s: &Matrix3<f64>, b: &Vector3<f64>) -> (Vec<[f64; 3]>, Vec<Vector3<f64>>) {
+fn poses(
+    seed: u64,
+    n: usize,
+    s: &Matrix3<f64>,
+    b: &Vector3<f64>,
+) -> (Vec<[f64; 3]>, Vec<Vector3<f64>>) {
     let mut r = rng(seed);
     let mut meas = Vec::new();
     let mut truth = Vec::new();
@@ -39,12 +44,20 @@ fn recovers_lower_triangular_parameters() {
     for i in 0..3 {
         for j in 0..3 {
             let e = (f.triad.s[(i, j)] - s[(i, j)]).abs();
-            assert!(e < 5.0 * f.s_std[(i, j)] + 1e-12, "S[{i}{j}] err {e} std {}", f.s_std[(i, j)]);
+            assert!(
+                e < 5.0 * f.s_std[(i, j)] + 1e-12,
+                "S[{i}{j}] err {e} std {}",
+                f.s_std[(i, j)]
+            );
         }
         assert!((f.triad.b[i] - b[i]).abs() < 5.0 * f.b_std[i]);
     }
     // In-sample RMS close to the noise: a norm residual has the noise of one component.
-    assert!(f.after.rms < 1.5 * SIGMA && f.after.rms > 0.5 * SIGMA, "rms {}", f.after.rms);
+    assert!(
+        f.after.rms < 1.5 * SIGMA && f.after.rms > 0.5 * SIGMA,
+        "rms {}",
+        f.after.rms
+    );
     assert!(f.before.rms > 10.0 * f.after.rms);
 }
 
@@ -78,8 +91,14 @@ fn standard_errors_are_calibrated() {
     // Tolerances: 3 binomial standard deviations with n = seeds (the 9 parameters of one seed are
     // correlated, so the effective sample size is taken as the number of seeds).
     let (e1, e2) = (0.678, 0.949);
-    assert!((p1 - e1).abs() < binomial_tol(e1, seeds as usize, 3.0), "1-sigma coverage {p1}");
-    assert!((p2 - e2).abs() < binomial_tol(e2, seeds as usize, 3.0), "2-sigma coverage {p2}");
+    assert!(
+        (p1 - e1).abs() < binomial_tol(e1, seeds as usize, 3.0),
+        "1-sigma coverage {p1}"
+    );
+    assert!(
+        (p2 - e2).abs() < binomial_tol(e2, seeds as usize, 3.0),
+        "2-sigma coverage {p2}"
+    );
 }
 
 /// Held-out orientations (not used by the fit) reach the noise floor in frame-free quantities:
@@ -108,8 +127,14 @@ fn held_out_poses_reach_noise_floor() {
     let ang_rms = (se / 199.0).sqrt();
     // Angle noise of two vectors of length g with per-component noise SIGMA: ≈ SIGMA/g·√2 per
     // relevant component pair; allow 2× for parameter error.
-    assert!(ang_rms < 2.0 * SIGMA / G * 2f64.sqrt(), "angle rms {ang_rms} rad");
-    assert!((sr / 199.0).sqrt() > 5.0 * ang_rms, "raw angles must be clearly worse");
+    assert!(
+        ang_rms < 2.0 * SIGMA / G * 2f64.sqrt(),
+        "angle rms {ang_rms} rad"
+    );
+    assert!(
+        (sr / 199.0).sqrt() > 5.0 * ang_rms,
+        "raw angles must be clearly worse"
+    );
 }
 
 /// The paper's 12 positions: 6 faces plus 45° tilts about x and y only. The x–y coupling has no
@@ -134,9 +159,15 @@ fn paper_twelve_positions_flag_xy_coupling() {
         [-h, 0.0, h],
         [h, 0.0, -h],
     ];
-    let m: Vec<[f64; 3]> = dirs.iter().map(|d| noisy(&mut r, s * (Vector3::from(*d) * G + b), SIGMA)).collect();
+    let m: Vec<[f64; 3]> = dirs
+        .iter()
+        .map(|d| noisy(&mut r, s * (Vector3::from(*d) * G + b), SIGMA))
+        .collect();
     let f = normfit::fit(&m, &[G; 12], Loss::L1).unwrap();
-    assert_eq!(f.observability.unobservable, vec![normfit::PARAM_NAMES[1].to_string()]);
+    assert_eq!(
+        f.observability.unobservable,
+        vec![normfit::PARAM_NAMES[1].to_string()]
+    );
     assert_eq!(f.fixed, vec![normfit::PARAM_NAMES[1].to_string()]);
     assert_eq!(f.triad.s[(1, 0)], 0.0);
     assert!(f.s_std.iter().all(|v| v.is_finite()));
@@ -153,7 +184,12 @@ fn robust_losses_survive_a_bumped_pose() {
     let (clean, clean_t) = poses(23, 200, &s, &b);
     let _ = clean_t;
     let held_out = |f: &normfit::NormFit| {
-        (clean.iter().map(|c| (correct(f, c).norm() - G).powi(2)).sum::<f64>() / clean.len() as f64).sqrt()
+        (clean
+            .iter()
+            .map(|c| (correct(f, c).norm() - G).powi(2))
+            .sum::<f64>()
+            / clean.len() as f64)
+            .sqrt()
     };
     let l2 = held_out(&normfit::fit(&m, &[G; 30], Loss::L2).unwrap());
     for loss in [Loss::Huber, Loss::Cauchy, Loss::L1] {
@@ -183,13 +219,23 @@ fn detector_finds_poses_in_continuous_recording() {
             for i in 0..(1.5 * rate) as usize {
                 let u = i as f64 / (1.5 * rate);
                 let d = (dir * (1.0 - u) + next * u).normalize();
-                let shake = Vector3::new((20.0 * u).sin(), (17.0 * u).cos(), (23.0 * u).sin()) * 1.5;
+                let shake =
+                    Vector3::new((20.0 * u).sin(), (17.0 * u).cos(), (23.0 * u).sin()) * 1.5;
                 acc.push(noisy(&mut r, s * (d * G + shake + b), 0.01));
             }
             dir = next;
         }
     }
-    let cal = accel::calibrate(&acc, rate, None, &AccelOptions { gravity: G, ..Default::default() }).unwrap();
+    let cal = accel::calibrate(
+        &acc,
+        rate,
+        None,
+        &AccelOptions {
+            gravity: G,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(cal.intervals.len(), n_poses);
     assert!(cal.fit.after.rms < 0.003, "rms {}", cal.fit.after.rms);
     assert!(cal.loo_rms >= cal.fit.after.rms);
@@ -210,10 +256,26 @@ fn bad_input_gets_clear_errors() {
         }
     }
     let e = accel::calibrate(&acc, 100.0, None, &AccelOptions::default()).unwrap_err();
-    assert!(matches!(e, Error::TooFew { what: "static poses", found: 8, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::TooFew {
+                what: "static poses",
+                found: 8,
+                ..
+            }
+        ),
+        "{e}"
+    );
     acc[10][1] = f64::NAN;
     let e = accel::calibrate(&acc, 100.0, None, &AccelOptions::default()).unwrap_err();
-    assert_eq!(e, Error::NonFinite { what: "accelerometer", index: 10 });
+    assert_eq!(
+        e,
+        Error::NonFinite {
+            what: "accelerometer",
+            index: 10
+        }
+    );
     // Saturation: a pose whose z reading sits at the 2 g full scale.
     let (m, _) = poses(43, 14, &Matrix3::identity(), &Vector3::zeros());
     let mut acc = Vec::new();
@@ -228,7 +290,10 @@ fn bad_input_gets_clear_errors() {
             pose.push(k as f64);
         }
     }
-    let opt = AccelOptions { full_scale: Some(19.62), ..Default::default() };
+    let opt = AccelOptions {
+        full_scale: Some(19.62),
+        ..Default::default()
+    };
     let e = accel::calibrate(&acc, 100.0, Some(&pose), &opt).unwrap_err();
     assert!(matches!(e, Error::Saturated { axis: 2, .. }), "{e}");
     // Pose labels give the intervals directly.

@@ -9,7 +9,12 @@ use common::*;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Rotation-table segments: 9 rates −400…400 °/s about x, y and z (the paper's protocol).
-fn table(s: &Matrix3<f64>, b: &Vector3<f64>, sigma: f64, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+fn table(
+    s: &Matrix3<f64>,
+    b: &Vector3<f64>,
+    sigma: f64,
+    seed: u64,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
     let mut r = rng(seed);
     let (mut m, mut refs) = (Vec::new(), Vec::new());
     for axis in 0..3 {
@@ -34,7 +39,10 @@ fn table_with_reference_vector_recovers_full_matrix() {
     assert!(f.fixed.is_empty());
     for i in 0..3 {
         for j in 0..3 {
-            assert!((f.triad.s[(i, j)] - s[(i, j)]).abs() < 5.0 * f.s_std[(i, j)], "S{i}{j}");
+            assert!(
+                (f.triad.s[(i, j)] - s[(i, j)]).abs() < 5.0 * f.s_std[(i, j)],
+                "S{i}{j}"
+            );
         }
         assert!((f.triad.b[i] - b[i]).abs() < 5.0 * f.b_std[i], "B{i}");
     }
@@ -57,8 +65,12 @@ fn table_scalar_criterion_names_unobservable_misalignment() {
     // Rates only about the axes: no segment excites two axes, so the couplings are not determined.
     for k in [1, 3, 4] {
         assert!(
-            f.observability.unobservable.contains(&calib::normfit::PARAM_NAMES[k].to_string())
-                || f.observability.poorly_conditioned.contains(&calib::normfit::PARAM_NAMES[k].to_string()),
+            f.observability
+                .unobservable
+                .contains(&calib::normfit::PARAM_NAMES[k].to_string())
+                || f.observability
+                    .poorly_conditioned
+                    .contains(&calib::normfit::PARAM_NAMES[k].to_string()),
             "{:?}",
             f.observability
         );
@@ -67,7 +79,13 @@ fn table_scalar_criterion_names_unobservable_misalignment() {
         assert!((f.triad.s[(i, i)] - s[(i, i)]).abs() < 2e-3, "scale {i}");
     }
     let e = gyro::fit_table_scalar(&mk[..8], &rk[..8], Loss::L1).unwrap_err();
-    assert!(matches!(e, Error::TooFew { what: "rate segments", .. }));
+    assert!(matches!(
+        e,
+        Error::TooFew {
+            what: "rate segments",
+            ..
+        }
+    ));
 }
 
 /// Hand-rotation sequence: static poses joined by smooth rotations about random axes.
@@ -77,15 +95,28 @@ struct Session {
     gyro: Vec<[f64; 3]>,
 }
 
-fn session(sa: &Matrix3<f64>, ba: &Vector3<f64>, sg: &Matrix3<f64>, bg: &Vector3<f64>, seed: u64) -> Session {
+fn session(
+    sa: &Matrix3<f64>,
+    ba: &Vector3<f64>,
+    sg: &Matrix3<f64>,
+    bg: &Vector3<f64>,
+    seed: u64,
+) -> Session {
     let rate = 200.0;
     let dt = 1.0 / rate;
     let mut r = rng(seed);
     let gw = Vector3::new(0.0, 0.0, 9.81);
     let mut q = rotation(&mut r);
-    let mut out = Session { t: Vec::new(), acc: Vec::new(), gyro: Vec::new() };
+    let mut out = Session {
+        t: Vec::new(),
+        acc: Vec::new(),
+        gyro: Vec::new(),
+    };
     let mut time = 0.0;
-    let mut push = |q: &UnitQuaternion<f64>, w: Vector3<f64>, r: &mut rand_chacha::ChaCha8Rng, out: &mut Session| {
+    let mut push = |q: &UnitQuaternion<f64>,
+                    w: Vector3<f64>,
+                    r: &mut rand_chacha::ChaCha8Rng,
+                    out: &mut Session| {
         let f = q.inverse_transform_vector(&gw);
         out.acc.push(noisy(r, sa * (f + ba), 0.01));
         out.gyro.push(noisy(r, sg * (w + bg), 0.003));
@@ -105,7 +136,8 @@ fn session(sa: &Matrix3<f64>, ba: &Vector3<f64>, sg: &Matrix3<f64>, bg: &Vector3
         let n = (dur * rate) as usize;
         for i in 0..n {
             // ω(t) = ω̂ · sin²(π t/T) integrates to `angle` over T; sample at i, integrate finely.
-            let w_at = |t: f64| axis * angle * 2.0 / dur * (std::f64::consts::PI * t / dur).sin().powi(2);
+            let w_at =
+                |t: f64| axis * angle * 2.0 / dur * (std::f64::consts::PI * t / dur).sin().powi(2);
             push(&q, w_at(i as f64 * dt), &mut r, &mut out);
             for sub in 0..20 {
                 let ts = i as f64 * dt + (sub as f64 + 0.5) * dt / 20.0;
@@ -129,11 +161,23 @@ fn imu_tk_method_recovers_gyro_in_accel_frame() {
     let sg = general_s(&mut r);
     let bg = offset(&mut r, 0.03);
     let s = session(&sa, &ba, &sg, &bg, 6);
-    let acal = accel::calibrate(&s.acc, 200.0, None, &AccelOptions { gravity: 9.81, ..Default::default() }).unwrap();
+    let acal = accel::calibrate(
+        &s.acc,
+        200.0,
+        None,
+        &AccelOptions {
+            gravity: 9.81,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(acal.intervals.len(), 20);
     let c = acal.fit.triad.correction().unwrap();
-    let corrected: Vec<[f64; 3]> =
-        s.acc.iter().map(|a| (c * Vector3::from(*a) - acal.fit.triad.b).into()).collect();
+    let corrected: Vec<[f64; 3]> = s
+        .acc
+        .iter()
+        .map(|a| (c * Vector3::from(*a) - acal.fit.triad.b).into())
+        .collect();
     let f = gyro::fit_imu_tk(&s.gyro, &s.t, &corrected, &acal.intervals, Loss::Huber).unwrap();
     let rms_deg = f.after.rms.to_degrees();
     assert!(rms_deg < 0.1, "transition rms {rms_deg}°");

@@ -9,7 +9,13 @@ use nalgebra::{Matrix3, Vector3};
 
 const F: f64 = 48.0; // µT
 
-fn cloud(s: &Matrix3<f64>, b: &Vector3<f64>, n: usize, sigma: f64, seed: u64) -> (Vec<[f64; 3]>, Vec<Vector3<f64>>) {
+fn cloud(
+    s: &Matrix3<f64>,
+    b: &Vector3<f64>,
+    n: usize,
+    sigma: f64,
+    seed: u64,
+) -> (Vec<[f64; 3]>, Vec<Vector3<f64>>) {
     let mut r = rng(seed);
     let mut m = Vec::new();
     let mut t = Vec::new();
@@ -36,7 +42,10 @@ fn corrected(f: &MagFit, m: &[f64; 3]) -> Vector3<f64> {
 fn check_frame_free(f: &MagFit, test: &[[f64; 3]], truth: &[Vector3<f64>], sigma: f64) {
     let c: Vec<Vector3<f64>> = test.iter().map(|m| corrected(f, m)).collect();
     let norm_rms = (c.iter().map(|v| (v.norm() - F).powi(2)).sum::<f64>() / c.len() as f64).sqrt();
-    assert!(norm_rms < 2.0 * sigma, "norm rms {norm_rms} µT (noise {sigma})");
+    assert!(
+        norm_rms < 2.0 * sigma,
+        "norm rms {norm_rms} µT (noise {sigma})"
+    );
     let mut se = 0.0;
     for i in 0..c.len() - 1 {
         se += (c[i].angle(&c[i + 1]) - truth[i].angle(&truth[i + 1])).powi(2);
@@ -54,8 +63,14 @@ fn check_frame_free(f: &MagFit, test: &[[f64; 3]], truth: &[Vector3<f64>], sigma
     }
     assert!(f.triad.s.determinant() > 0.0);
     let sym = f.triad.correction().unwrap();
-    assert!((sym - sym.transpose()).abs().max() < 1e-9 * sym.abs().max(), "soft iron symmetric");
-    assert!(sym.symmetric_eigenvalues().min() > 0.0, "soft iron positive definite");
+    assert!(
+        (sym - sym.transpose()).abs().max() < 1e-9 * sym.abs().max(),
+        "soft iron symmetric"
+    );
+    assert!(
+        sym.symmetric_eigenvalues().min() > 0.0,
+        "soft iron positive definite"
+    );
 }
 
 #[test]
@@ -65,7 +80,10 @@ fn svd_and_l1_fits_reach_noise_floor_on_held_out_samples() {
     let sigma = 0.3;
     let (m, _) = cloud(&s, &b, 500, sigma, 2);
     let (test, truth) = cloud(&s, &b, 300, sigma, 3);
-    for fit in [mag::fit_svd(&m, Some(F)).unwrap(), mag::fit_l1(&m, Some(F)).unwrap()] {
+    for fit in [
+        mag::fit_svd(&m, Some(F)).unwrap(),
+        mag::fit_l1(&m, Some(F)).unwrap(),
+    ] {
         check_frame_free(&fit, &test, &truth, sigma);
         assert!(!fit.constrained);
         assert!(fit.spread < 1.5 * sigma / F && fit.spread_before > 0.1);
@@ -95,6 +113,11 @@ fn l1_survives_gross_outliers() {
     let (test, truth) = cloud(&s, &b, 300, sigma, 8);
     let l1 = mag::fit_l1(&m, Some(F)).unwrap();
     check_frame_free(&l1, &test, &truth, sigma);
+    let refined = mag::refine(&m, &l1, calib::Loss::Huber).unwrap();
+    check_frame_free(&refined, &test, &truth, sigma);
+    let robust = mag::fit_robust(&m, Some(F)).unwrap();
+    check_frame_free(&robust, &test, &truth, sigma);
+    assert_eq!(robust.rejected, 2, "exactly the two spikes are set aside");
     let l2_spread = match mag::fit_svd(&m, Some(F)) {
         Ok(f) => {
             let c: Vec<f64> = test.iter().map(|x| corrected(&f, x).norm()).collect();
@@ -104,7 +127,10 @@ fn l1_survives_gross_outliers() {
     };
     let c: Vec<f64> = test.iter().map(|x| corrected(&l1, x).norm()).collect();
     let l1_spread = mag::relative_spread(&c);
-    assert!(l2_spread > 3.0 * l1_spread, "L2 {l2_spread} vs L1 {l1_spread}");
+    assert!(
+        l2_spread > 3.0 * l1_spread,
+        "L2 {l2_spread} vs L1 {l1_spread}"
+    );
 }
 
 #[test]
@@ -113,15 +139,28 @@ fn planar_data_is_rejected() {
     let m: Vec<[f64; 3]> = (0..200)
         .map(|i| {
             let a = i as f64 * 0.05;
-            noisy(&mut r, Vector3::new(40.0 * a.cos() + 3.0, 45.0 * a.sin(), 20.0), 0.3)
+            noisy(
+                &mut r,
+                Vector3::new(40.0 * a.cos() + 3.0, 45.0 * a.sin(), 20.0),
+                0.3,
+            )
         })
         .collect();
-    for e in [mag::fit_svd(&m, None).unwrap_err(), mag::fit_l1(&m, None).unwrap_err()] {
-        assert!(matches!(e, Error::Degenerate(ref s) if s.contains("plane")), "{e}");
+    for e in [
+        mag::fit_svd(&m, None).unwrap_err(),
+        mag::fit_l1(&m, None).unwrap_err(),
+    ] {
+        assert!(
+            matches!(e, Error::Degenerate(ref s) if s.contains("plane")),
+            "{e}"
+        );
     }
     let e = mag::fit_svd(&m[..10], None).unwrap_err();
     assert!(matches!(e, Error::TooFew { .. }));
     let mut bad = m.clone();
     bad[3][0] = f64::INFINITY;
-    assert!(matches!(mag::fit_l1(&bad, None).unwrap_err(), Error::NonFinite { index: 3, .. }));
+    assert!(matches!(
+        mag::fit_l1(&bad, None).unwrap_err(),
+        Error::NonFinite { index: 3, .. }
+    ));
 }

@@ -11,7 +11,10 @@ use rand::Rng;
 fn drift(t: f64, axis: usize) -> f64 {
     let u = (t - 30.0) / 25.0;
     let base = [0.02, -0.015, 0.01][axis];
-    base + 0.03 * u + [0.01, -0.02, 0.005][axis] * u * u + 0.008 * u.powi(3) + 0.004 * (3.0 * u).sin()
+    base + 0.03 * u
+        + [0.01, -0.02, 0.005][axis] * u * u
+        + 0.008 * u.powi(3)
+        + 0.004 * (3.0 * u).sin()
 }
 
 fn chamber(seed: u64, sigma: f64, n: usize) -> (Vec<f64>, Vec<[f64; 3]>) {
@@ -42,10 +45,19 @@ fn spline_recovers_drift_within_reported_error() {
         }
         // Truth within 4 reported standard errors (plus a bias allowance of the same size for a
         // spline approximating a non-polynomial curve).
-        assert!(worst < 4.0 * ax.max_std_error + 2e-4, "axis {a}: worst {worst}, se {}", ax.max_std_error);
+        assert!(
+            worst < 4.0 * ax.max_std_error + 2e-4,
+            "axis {a}: worst {worst}, se {}",
+            ax.max_std_error
+        );
         assert!(ax.after.rms < 0.1 * ax.before.rms, "axis {a}");
         // Cross-validation picked some interior knots: the kinked curve is not one cubic.
-        assert!(ax.spline.interior.len() >= 1, "axis {a} knots {:?} cv {:?}", ax.spline.interior, ax.cv_rms);
+        assert!(
+            !ax.spline.interior.is_empty(),
+            "axis {a} knots {:?} cv {:?}",
+            ax.spline.interior,
+            ax.cv_rms
+        );
     }
     // Outside the calibrated range: clamped to the end value and reported.
     let (b_hot, clamped) = f.bias(70.0);
@@ -67,8 +79,17 @@ fn relative_policy_removes_only_the_change() {
 fn too_small_temperature_span_is_an_error() {
     let t: Vec<f64> = (0..1000).map(|i| 25.0 + i as f64 * 0.001).collect();
     let v = vec![[0.0; 3]; 1000];
-    assert!(matches!(temperature::fit(&t, &v, false).unwrap_err(), Error::Degenerate(_)));
+    assert!(matches!(
+        temperature::fit(&t, &v, false).unwrap_err(),
+        Error::Degenerate(_)
+    ));
     let mut t2: Vec<f64> = (0..1000).map(|i| 5.0 + i as f64 * 0.05).collect();
     t2[7] = f64::NAN;
-    assert_eq!(temperature::fit(&t2, &v, false).unwrap_err(), Error::NonFinite { what: "temperature", index: 7 });
+    assert_eq!(
+        temperature::fit(&t2, &v, false).unwrap_err(),
+        Error::NonFinite {
+            what: "temperature",
+            index: 7
+        }
+    );
 }

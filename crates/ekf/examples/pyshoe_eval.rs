@@ -13,7 +13,9 @@
 //! `--sweep` grid-searches the adaptive detector's global parameters on the 14 trials and
 //! reports leave-one-out results (parameters chosen on 13 trials, scored on the 14th).
 
-use ekf::detect::{AdaptiveConfig, Detector, ShoeWeights, adaptive_threshold, shoe_statistic, window_samples};
+use ekf::detect::{
+    AdaptiveConfig, Detector, ShoeWeights, adaptive_threshold, shoe_statistic, window_samples,
+};
 use ekf::metrics;
 use ekf::track::{self, Filter, TrackConfig};
 use ekf::{ImuSample, eskf::EskfConfig, paper::PaperConfig};
@@ -49,15 +51,26 @@ struct Trial {
 ///
 /// The evaluation data are simple, trusted files; the `recording` crate is not a dependency of
 /// `ekf` (the filter crate must not know file formats), so a minimal reader lives here.
-fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Box<dyn std::error::Error>> {
+type Columns = (Vec<String>, Vec<Vec<f64>>);
+
+fn read_columns(path: &Path) -> Result<Columns, Box<dyn std::error::Error>> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty());
-    let (_, header) = lines.next().ok_or_else(|| format!("{}: no header", path.display()))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.starts_with('#') && !l.trim().is_empty());
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| format!("{}: no header", path.display()))?;
     let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
     let mut cols = vec![Vec::new(); names.len()];
     for (ln, line) in lines {
         for (c, cell) in cols.iter_mut().zip(line.split(',')) {
-            c.push(cell.trim().parse::<f64>().map_err(|e| format!("{}:{}: {e}", path.display(), ln + 1))?);
+            c.push(
+                cell.trim()
+                    .parse::<f64>()
+                    .map_err(|e| format!("{}:{}: {e}", path.display(), ln + 1))?,
+            );
         }
     }
     Ok((names, cols))
@@ -86,12 +99,21 @@ fn load(path: &Path, with_ref: bool) -> Result<Trial, Box<dyn std::error::Error>
         .collect();
     let reference = if with_ref {
         let r = [col("x")?, col("y")?, col("z")?];
-        (0..t.len()).map(|i| Vector3::new(r[0][i], r[1][i], r[2][i])).collect()
+        (0..t.len())
+            .map(|i| Vector3::new(r[0][i], r[1][i], r[2][i]))
+            .collect()
     } else {
         Vec::new()
     };
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(Trial { name, imu, reference })
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(Trial {
+        name,
+        imu,
+        reference,
+    })
 }
 
 struct Opts {
@@ -111,6 +133,8 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
     let mut eskf = EskfConfig::default();
     let mut sweep = false;
     let mut rest_bias = false;
+    let mut hold = false;
+    let mut paper = PaperConfig::default();
     let mut gravity: Option<f64> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -128,6 +152,10 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
             "--zaru" => eskf.zaru_std = Some(val()?.parse()?),
             "--sweep" => sweep = true,
             "--rest-bias" => rest_bias = true,
+            "--hold" => hold = true,
+            "--static-tol" => paper.static_tol = val()?.parse()?,
+            "--tilt-std" => paper.tilt_std = val()?.parse()?,
+            "--paper-any-static" => paper.reference_in_stance_only = false,
             "--init-ba" => eskf.init_acc_bias_std = val()?.parse()?,
             "--init-bg" => eskf.init_gyro_bias_std = val()?.parse()?,
             "--acc-noise" => eskf.acc_noise = val()?.parse()?,
@@ -137,14 +165,19 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let mut cfg = TrackConfig::default();
-    cfg.gyro_bias_from_rest = rest_bias;
+    let mut cfg = TrackConfig {
+        gyro_bias_from_rest: rest_bias,
+        ..TrackConfig::default()
+    };
+    if hold {
+        cfg.trapezoid = false;
+    }
     if let Some(g) = gravity {
         cfg.gravity = track::Gravity::Fixed(g);
     }
     cfg.filter = match filter.as_str() {
         "eskf" => Filter::Eskf(eskf),
-        "paper" => Filter::Paper(PaperConfig::default()),
+        "paper" => Filter::Paper(paper),
         f => return Err(format!("unknown filter {f}").into()),
     };
     cfg.detector = match detector.as_str() {
@@ -154,11 +187,21 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
             weights: ShoeWeights::default(),
             threshold: threshold.unwrap_or(8.5e7),
         },
-        "are" => Detector::Are { window: 0.025, threshold: threshold.unwrap_or(0.55) },
-        "gyro" => Detector::GyroNorm { threshold: threshold.unwrap_or(0.6) },
+        "are" => Detector::Are {
+            window: 0.025,
+            threshold: threshold.unwrap_or(0.55),
+        },
+        "gyro" => Detector::GyroNorm {
+            threshold: threshold.unwrap_or(0.6),
+        },
         d => return Err(format!("unknown detector {d}").into()),
     };
-    Ok(Opts { data, xio, cfg, sweep })
+    Ok(Opts {
+        data,
+        xio,
+        cfg,
+        sweep,
+    })
 }
 
 fn armse(trial: &Trial, tr: &track::Track) -> Result<metrics::Metrics, ekf::Error> {
@@ -176,7 +219,11 @@ fn median(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let n = s.len();
-    if n % 2 == 1 { s[n / 2] } else { 0.5 * (s[n / 2 - 1] + s[n / 2]) }
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -236,7 +283,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         median(&cols[2]),
         median(&cols[3])
     );
-    println!("\n{samples} samples in {el:.2} s ({:.0} samples/s incl. detection and metrics)", samples as f64 / el);
+    println!(
+        "\n{samples} samples in {el:.2} s ({:.0} samples/s incl. detection and metrics)",
+        samples as f64 / el
+    );
 
     for name in ["short_walk", "long_walk"] {
         let path = o.xio.join(format!("{name}.csv"));
@@ -276,7 +326,13 @@ fn sweep(trials: &[Trial], base: &TrackConfig) -> Result<(), Box<dyn std::error:
         for &span in &spans {
             for &floor in &floors {
                 for &ceiling in &ceilings {
-                    combos.push(AdaptiveConfig { fraction, span, floor, ceiling, ..base_ad });
+                    combos.push(AdaptiveConfig {
+                        fraction,
+                        span,
+                        floor,
+                        ceiling,
+                        ..base_ad
+                    });
                 }
             }
         }
@@ -291,7 +347,11 @@ fn sweep(trials: &[Trial], base: &TrackConfig) -> Result<(), Box<dyn std::error:
             let out = track::track_with_stance(&tr.imu, base, stance)?;
             err[ci][ti] = armse(tr, &out)?.armse_2d;
         }
-        eprintln!("{:?} mean {:.4}", (c.fraction, c.span, c.floor, c.ceiling), mean(&err[ci]));
+        eprintln!(
+            "{:?} mean {:.4}",
+            (c.fraction, c.span, c.floor, c.ceiling),
+            mean(&err[ci])
+        );
     }
     let best = (0..combos.len())
         .min_by(|&a, &b| mean(&err[a]).total_cmp(&mean(&err[b])))
@@ -310,8 +370,14 @@ fn sweep(trials: &[Trial], base: &TrackConfig) -> Result<(), Box<dyn std::error:
     for held in 0..trials.len() {
         let pick = (0..combos.len())
             .min_by(|&a, &b| {
-                let ma: f64 = (0..trials.len()).filter(|&t| t != held).map(|t| err[a][t]).sum();
-                let mb: f64 = (0..trials.len()).filter(|&t| t != held).map(|t| err[b][t]).sum();
+                let ma: f64 = (0..trials.len())
+                    .filter(|&t| t != held)
+                    .map(|t| err[a][t])
+                    .sum();
+                let mb: f64 = (0..trials.len())
+                    .filter(|&t| t != held)
+                    .map(|t| err[b][t])
+                    .sum();
                 ma.total_cmp(&mb)
             })
             .unwrap_or(0);
@@ -322,6 +388,10 @@ fn sweep(trials: &[Trial], base: &TrackConfig) -> Result<(), Box<dyn std::error:
         );
         loo.push(err[pick][held]);
     }
-    println!("leave-one-out mean {:.4}, median {:.4}", mean(&loo), median(&loo));
+    println!(
+        "leave-one-out mean {:.4}, median {:.4}",
+        mean(&loo),
+        median(&loo)
+    );
     Ok(())
 }

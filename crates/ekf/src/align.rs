@@ -40,6 +40,7 @@ pub fn mean_of<'a>(v: impl Iterator<Item = &'a Vector3<f64>>, n: usize) -> Vecto
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

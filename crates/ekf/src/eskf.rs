@@ -96,6 +96,23 @@ pub struct Eskf {
     mag_ref: Option<MagReference>,
 }
 
+/// Replaces every column x of `p` by F·x, F = I + N with the ESKF's sparse blocks
+/// N[p,v] = dt·I, N[v,θ] = `a`, N[v,b_a] = N[θ,b_g] = `b`.
+fn apply_f(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
+    for mut col in p.column_iter_mut() {
+        let blk = |o: usize| Vector3::new(col[o], col[o + 1], col[o + 2]);
+        let (x0, x1, x2, x3, x4) = (blk(P), blk(V), blk(TH), blk(BA), blk(BG));
+        let n0 = x0 + x1 * dt;
+        let n1 = x1 + a * x2 + b * x3;
+        let n2 = x2 + b * x4;
+        for i in 0..3 {
+            col[P + i] = n0[i];
+            col[V + i] = n1[i];
+            col[TH + i] = n2[i];
+        }
+    }
+}
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -138,36 +155,49 @@ impl Eskf {
     }
 
     /// Strapdown mechanisation and covariance propagation over `dt` (s) with the sample's
-    /// specific force `acc` (m/s²) and angular rate `gyro` (rad/s).
+    /// specific force `acc` (m/s²) and angular rate `gyro` (rad/s), held over the step.
     pub fn propagate(&mut self, acc: &Vector3<f64>, gyro: &Vector3<f64>, dt: f64) {
-        let w = gyro - self.gyro_bias;
+        self.propagate_from(None, acc, gyro, dt);
+    }
+
+    /// Like [`propagate`](Self::propagate), but with the previous sample `prev` = (specific
+    /// force, angular rate) as well: the attitude uses the mean rate and the navigation-frame
+    /// acceleration the mean of both ends (trapezoid), second-order accurate for
+    /// instantaneous samples.
+    pub fn propagate_from(
+        &mut self,
+        prev: Option<(&Vector3<f64>, &Vector3<f64>)>,
+        acc: &Vector3<f64>,
+        gyro: &Vector3<f64>,
+        dt: f64,
+    ) {
         let f = acc - self.acc_bias;
+        let (w, f_n_prev) = match prev {
+            Some((a0, g0)) => (
+                (gyro + g0) * 0.5 - self.gyro_bias,
+                Some(self.q_nb * (a0 - self.acc_bias)),
+            ),
+            None => (gyro - self.gyro_bias, None),
+        };
         self.q_nb *= UnitQuaternion::from_scaled_axis(w * dt);
         let r = *self.q_nb.to_rotation_matrix().matrix();
         let f_n = r * f;
-        let a = f_n + self.gravity_n;
+        let a = match f_n_prev {
+            Some(p) => (f_n + p) * 0.5,
+            None => f_n,
+        } + self.gravity_n;
         self.pos += self.vel * dt + a * (0.5 * dt * dt);
         self.vel += a * dt;
 
         // F = I + dt·Fc with Fc blocks: δṗ = δv, δv̇ = −[f_n]×δθ − R δb_a, δθ̇ = −R δb_g.
-        // P ← F P Fᵀ computed block-wise (the dense product is ~10× the work).
+        // P ← F P Fᵀ block-wise: M = F·P column by column, then, P being symmetric,
+        // F·Mᵀ = F P Fᵀ by the same column operation on Mᵀ (a dense product is ~10× the work).
         let a_th = skew(&f_n) * (-dt);
         let b = r * (-dt);
+        apply_f(&mut self.cov, dt, &a_th, &b);
+        self.cov.transpose_mut();
+        apply_f(&mut self.cov, dt, &a_th, &b);
         let pm = &mut self.cov;
-        let r0 = pm.fixed_rows::<3>(P) + pm.fixed_rows::<3>(V) * dt;
-        pm.fixed_rows_mut::<3>(P).copy_from(&r0);
-        let r1 = pm.fixed_rows::<3>(V) + a_th * pm.fixed_rows::<3>(TH) + b * pm.fixed_rows::<3>(BA);
-        pm.fixed_rows_mut::<3>(V).copy_from(&r1);
-        let r2 = pm.fixed_rows::<3>(TH) + b * pm.fixed_rows::<3>(BG);
-        pm.fixed_rows_mut::<3>(TH).copy_from(&r2);
-        let c0 = pm.fixed_columns::<3>(P) + pm.fixed_columns::<3>(V) * dt;
-        pm.fixed_columns_mut::<3>(P).copy_from(&c0);
-        let c1 = pm.fixed_columns::<3>(V)
-            + pm.fixed_columns::<3>(TH) * a_th.transpose()
-            + pm.fixed_columns::<3>(BA) * b.transpose();
-        pm.fixed_columns_mut::<3>(V).copy_from(&c1);
-        let c2 = pm.fixed_columns::<3>(TH) + pm.fixed_columns::<3>(BG) * b.transpose();
-        pm.fixed_columns_mut::<3>(TH).copy_from(&c2);
 
         let c = &self.cfg;
         let q = [
@@ -223,13 +253,8 @@ impl Eskf {
     }
 
     fn symmetrise(&mut self) {
-        for i in 0..15 {
-            for j in 0..i {
-                let m = 0.5 * (self.cov[(i, j)] + self.cov[(j, i)]);
-                self.cov[(i, j)] = m;
-                self.cov[(j, i)] = m;
-            }
-        }
+        // Whole-matrix form: vectorises, unlike an element loop over one triangle.
+        self.cov = (self.cov + self.cov.transpose()) * 0.5;
     }
 
     fn inject(&mut self, dx: &Err15) {

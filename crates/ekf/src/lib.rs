@@ -1,8 +1,8 @@
 //! Orientation Kalman filter and zero-velocity-aided pedestrian navigation (paper section V).
 //!
 //! Owns: strapdown mechanisation, initial alignment from gravity, the paper's orientation filter
-//! with ZUPT velocity reset ([`paper`]), a 15-state zero-velocity-aided error-state EKF with an
-//! optional RTS smoother ([`eskf`]), stance (zero-velocity) detectors ([`detect`]), the offline
+//! with ZUPT velocity reset ([`paper`]), a 15-state zero-velocity-aided error-state EKF ([`eskf`]; no
+//! RTS smoother yet), stance (zero-velocity) detectors ([`detect`]), the offline
 //! driver that checks time stamps and runs a whole recording ([`track`]), and trajectory metrics
 //! against a reference ([`metrics`]).
 //!

@@ -52,7 +52,12 @@ impl MagReference {
     }
 
     /// Whether `m_b` (µT) seen at attitude `q_nb` matches the reference in norm and dip.
-    pub fn undisturbed(&self, m_b: &Vector3<f64>, q_nb: &UnitQuaternion<f64>, cfg: &MagConfig) -> bool {
+    pub fn undisturbed(
+        &self,
+        m_b: &Vector3<f64>,
+        q_nb: &UnitQuaternion<f64>,
+        cfg: &MagConfig,
+    ) -> bool {
         let m_n = q_nb * m_b;
         let norm_ok = ((m_n.norm() - self.norm) / self.norm).abs() <= cfg.norm_tol;
         norm_ok && (dip_of(&m_n) - self.dip).abs() <= cfg.dip_tol

@@ -7,15 +7,22 @@ use nalgebra::{Rotation3, Vector3};
 /// Distance (m) from the start at which pyshoe's alignment takes the heading.
 pub const ALIGN_DISTANCE: f64 = 0.8;
 
+/// Two trajectories brought to a common start and heading by [`align_pyshoe`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Aligned {
+    /// The estimate, shifted to the origin and rotated about z (m).
+    pub est: Vec<Vector3<f64>>,
+    /// The reference, shifted to the origin (m).
+    pub reference: Vec<Vector3<f64>>,
+    /// The rotation applied to the estimate.
+    pub rotation: Rotation3<f64>,
+}
+
 /// Shifts both trajectories to start at the origin and rotates `est` about z so that its first
 /// point at ≥ [`ALIGN_DISTANCE`] horizontal distance from the start points the same way as the
 /// reference point with the same index (pyshoe's `align_plots`, including its fallback to index
-/// 300 when the estimate never gets that far). Returns (aligned estimate, shifted reference,
-/// rotation applied to the estimate).
-pub fn align_pyshoe(
-    est: &[Vector3<f64>],
-    reference: &[Vector3<f64>],
-) -> Result<(Vec<Vector3<f64>>, Vec<Vector3<f64>>, Rotation3<f64>), Error> {
+/// 300 when the estimate never gets that far).
+pub fn align_pyshoe(est: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Result<Aligned, Error> {
     if est.len() != reference.len() {
         return Err(Error::LengthMismatch {
             reference: reference.len(),
@@ -40,7 +47,11 @@ pub fn align_pyshoe(
         0.0
     };
     let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), angle);
-    Ok((e.iter().map(|p| rot * p).collect(), r, rot))
+    Ok(Aligned {
+        est: e.iter().map(|p| rot * p).collect(),
+        reference: r,
+        rotation: rot,
+    })
 }
 
 /// Horizontal path length (m) of a trajectory.
@@ -97,13 +108,25 @@ pub fn evaluate(
             });
         }
     }
-    let (e, r, rot) = align_pyshoe(est, reference)?;
+    let Aligned {
+        est: e,
+        reference: r,
+        rotation: rot,
+    } = align_pyshoe(est, reference)?;
     let err2: Vec<f64> = e.iter().zip(&r).map(|(a, b)| (a - b).xy().norm()).collect();
-    let armse_2d = err2.iter().map(|d| d / std::f64::consts::SQRT_2).sum::<f64>() / n as f64;
+    let armse_2d = err2
+        .iter()
+        .map(|d| d / std::f64::consts::SQRT_2)
+        .sum::<f64>()
+        / n as f64;
     let mean_error_2d = err2.iter().sum::<f64>() / n as f64;
 
     let duration = t[n - 1] - t[0];
-    let rate = if duration > 0.0 { (n - 1) as f64 / duration } else { 1.0 };
+    let rate = if duration > 0.0 {
+        (n - 1) as f64 / duration
+    } else {
+        1.0
+    };
     let stride = ((rate / 4.0).round() as usize).max(1);
     let at4: Vec<f64> = err2.iter().step_by(stride).copied().collect();
     let m4 = at4.iter().sum::<f64>() / at4.len() as f64;
@@ -136,14 +159,23 @@ pub fn evaluate(
         error_std_4hz,
         final_error_2d,
         final_error_3d: (e[last] - r[last]).norm(),
-        final_error_pct: if path > 0.0 { 100.0 * final_error_2d / path } else { 0.0 },
+        final_error_pct: if path > 0.0 {
+            100.0 * final_error_2d / path
+        } else {
+            0.0
+        },
         path_length_2d: path,
-        vel_rms_2d: if cnt > 0 { (sq / cnt as f64).sqrt() } else { 0.0 },
+        vel_rms_2d: if cnt > 0 {
+            (sq / cnt as f64).sqrt()
+        } else {
+            0.0
+        },
         vel_max_2d: vmax,
     })
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -156,7 +188,10 @@ mod tests {
             })
             .collect();
         let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.0);
-        let e: Vec<Vector3<f64>> = r.iter().map(|p| rot * p + Vector3::new(5.0, 1.0, 0.0)).collect();
+        let e: Vec<Vector3<f64>> = r
+            .iter()
+            .map(|p| rot * p + Vector3::new(5.0, 1.0, 0.0))
+            .collect();
         let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.01).collect();
         let v = vec![Vector3::zeros(); 400];
         let m = evaluate(&t, &e, &v, &r).unwrap();
@@ -168,11 +203,19 @@ mod tests {
     fn constant_offset_gives_armse_over_sqrt2() {
         // Pure translation after the alignment point: estimate shifted by 1 m along y after
         // index 200, reference straight along x.
-        let r: Vec<Vector3<f64>> = (0..400).map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0)).collect();
+        let r: Vec<Vector3<f64>> = (0..400)
+            .map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
         let e: Vec<Vector3<f64>> = r
             .iter()
             .enumerate()
-            .map(|(i, p)| if i >= 200 { p + Vector3::new(0.0, 1.0, 0.0) } else { *p })
+            .map(|(i, p)| {
+                if i >= 200 {
+                    p + Vector3::new(0.0, 1.0, 0.0)
+                } else {
+                    *p
+                }
+            })
             .collect();
         let t: Vec<f64> = (0..400).map(|i| i as f64 * 0.01).collect();
         let v = vec![Vector3::zeros(); 400];
@@ -185,6 +228,9 @@ mod tests {
     fn length_mismatch_is_an_error() {
         let a = vec![Vector3::zeros(); 3];
         let b = vec![Vector3::zeros(); 4];
-        assert!(matches!(align_pyshoe(&a, &b), Err(Error::LengthMismatch { .. })));
+        assert!(matches!(
+            align_pyshoe(&a, &b),
+            Err(Error::LengthMismatch { .. })
+        ));
     }
 }

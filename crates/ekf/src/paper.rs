@@ -34,6 +34,10 @@ pub struct PaperConfig {
     pub tilt_std: f64,
     /// Magnetic disturbance test and heading noise; used when samples carry a field.
     pub mag: MagConfig,
+    /// Also require the stance detector to flag the sample before using Θᴿ. The paper gates
+    /// on ‖a‖ ≈ g only; during swing ‖a‖ crosses g many times, and each crossing then pulls
+    /// the attitude towards a wrong reference.
+    pub reference_in_stance_only: bool,
 }
 
 impl Default for PaperConfig {
@@ -47,6 +51,7 @@ impl Default for PaperConfig {
             static_tol: 0.3,
             tilt_std: 2f64.to_radians(),
             mag: MagConfig::default(),
+            reference_in_stance_only: true,
         }
     }
 }
@@ -103,15 +108,24 @@ impl PaperFilter {
     }
 
     /// One sample: attitude, orientation-KF predict and (if static) update, then velocity and
-    /// position integration. `dt` in s, `acc` in m/s², `gyro` in rad/s, `mag` in µT.
+    /// position integration. `dt` in s, `acc` in m/s², `gyro` in rad/s, `mag` in µT; `stance`
+    /// is the detector's flag for this sample.
+    ///
+    /// With `prev` = the previous sample's (specific force, angular rate), the step uses the
+    /// mean rate for the attitude and the trapezoid rule for the acceleration.
     pub fn step(
         &mut self,
+        prev: Option<(&Vector3<f64>, &Vector3<f64>)>,
         acc: &Vector3<f64>,
         gyro: &Vector3<f64>,
         mag: Option<&Vector3<f64>>,
         dt: f64,
+        stance: bool,
     ) {
-        let w = gyro - self.gyro_bias;
+        let (w, a_n_prev) = match prev {
+            Some((a0, g0)) => ((gyro + g0) * 0.5 - self.gyro_bias, Some(self.q_nb * a0)),
+            None => (gyro - self.gyro_bias, None),
+        };
         self.q_nb *= UnitQuaternion::from_scaled_axis(w * dt);
         let r = *self.q_nb.to_rotation_matrix().matrix();
 
@@ -132,12 +146,17 @@ impl PaperFilter {
         }
 
         let an = acc.norm();
-        if (an - self.gravity).abs() < self.cfg.static_tol {
+        let gate = stance || !self.cfg.reference_in_stance_only;
+        if gate && (an - self.gravity).abs() < self.cfg.static_tol {
             self.reference_update(acc, mag);
         }
 
-        let r = self.q_nb.to_rotation_matrix();
-        let a_n = r * acc - Vector3::new(0.0, 0.0, self.gravity);
+        let f_n = self.q_nb * acc;
+        let f_n = match a_n_prev {
+            Some(p) => (f_n + p) * 0.5,
+            None => f_n,
+        };
+        let a_n = f_n - Vector3::new(0.0, 0.0, self.gravity);
         self.pos += self.vel * dt + a_n * (0.5 * dt * dt);
         self.vel += a_n * dt;
     }

@@ -8,6 +8,8 @@ use crate::paper::{PaperConfig, PaperFilter};
 use crate::{Error, ImuSample, NavState, STANDARD_GRAVITY};
 use nalgebra::Vector3;
 
+const TRAPEZOID_DEFAULT: bool = true;
+
 /// Which filter to run.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Filter {
@@ -43,12 +45,19 @@ pub struct TrackConfig {
     /// held and its uncertainty grown instead of integrating a stale sample over it.
     pub max_step: f64,
     /// Start the gyro-bias estimate at the mean angular rate over the initial rest (the
-    /// leading run of stance samples, if at least `min_rest` long; at most 10 s are used). Off
+    /// leading samples within 0.5 m/s² and 0.05 rad/s of the alignment window's means, if at
+    /// least `min_rest` long; at most 10 s are used). Off
     /// by default: on the PyShoe trials (a well-calibrated sensor) it raised the mean ARMSE-2D
-    /// from 0.084 to 0.094 m; worth it for an uncalibrated gyro with a large turn-on bias.
+    /// from 0.074 to 0.078 m; on the simulated uncalibrated walk (gyro bias up to 0.37 rad/s) it
+    /// cut the ESKF's ARMSE-2D from 4.9 to 0.22 m.
     pub gyro_bias_from_rest: bool,
     /// Shortest initial rest (s) that `gyro_bias_from_rest` accepts.
     pub min_rest: f64,
+    /// How a step from sample k−1 to k uses the samples: `false` = sample k held over the
+    /// step (pyshoe/OpenShoe), `true` = mean rate and trapezoid navigation-frame acceleration
+    /// (second order; on a synthetic walk at 200 Hz it cut the vertical error fivefold, and it
+    /// made no difference on the PyShoe trials).
+    pub trapezoid: bool,
 }
 
 impl Default for TrackConfig {
@@ -60,7 +69,8 @@ impl Default for TrackConfig {
             gravity: Gravity::FromRest,
             max_step: 0.05,
             gyro_bias_from_rest: false,
-            min_rest: 1.0,
+            min_rest: 0.5,
+            trapezoid: TRAPEZOID_DEFAULT,
         }
     }
 }
@@ -230,7 +240,13 @@ fn prepare(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Prepared, Error> 
 pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
     let prep = prepare(samples, cfg)?;
     let mut stance = Vec::with_capacity(samples.len());
-    detect::detect(samples, prep.rate_hz, prep.gravity, &cfg.detector, &mut stance)?;
+    detect::detect(
+        samples,
+        prep.rate_hz,
+        prep.gravity,
+        &cfg.detector,
+        &mut stance,
+    )?;
     Ok(run(samples, cfg, &prep, stance))
 }
 
@@ -265,8 +281,17 @@ fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bo
     let mut gap_time = 0.0;
     let mut step = Stepper::new(&cfg.filter, prep.q0, prep.gravity, prep.mag_ref);
     if cfg.gyro_bias_from_rest {
+        // The rest is found without the stance detector, whose statistic a large gyro bias
+        // inflates: leading samples that stay close to the alignment window's mean values.
         let max_n = detect::window_samples(10.0, prep.rate_hz);
-        let rest = stance.iter().take(max_n).take_while(|&&b| b).count();
+        let n0 = detect::window_samples(cfg.align_window, prep.rate_hz);
+        let a0 = align::mean_of(samples.iter().map(|s| &s.acc), n0);
+        let g0 = align::mean_of(samples.iter().map(|s| &s.gyro), n0);
+        let rest = samples
+            .iter()
+            .take(max_n)
+            .take_while(|s| (s.acc - a0).norm() < 0.5 && (s.gyro - g0).norm() < 0.05)
+            .count();
         if rest as f64 >= cfg.min_rest * prep.rate_hz {
             let b = align::mean_of(samples.iter().map(|s| &s.gyro), rest);
             step.set_gyro_bias(b);
@@ -287,7 +312,9 @@ fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bo
                 gap_time += dt;
                 step.gap(dt);
             } else {
-                step.propagate(s, dt);
+                let p = &samples[k - 1];
+                let prev = cfg.trapezoid.then_some((&p.acc, &p.gyro));
+                step.propagate(prev, s, dt, stance[k]);
             }
         }
         if stance[k] {
@@ -312,7 +339,7 @@ fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bo
 
 /// Either filter behind one per-sample interface.
 enum Stepper {
-    Paper(PaperFilter),
+    Paper(Box<PaperFilter>),
     Eskf(Box<Eskf>),
 }
 
@@ -327,7 +354,7 @@ impl Stepper {
             Filter::Paper(c) => {
                 let mut p = PaperFilter::new(q0, g, *c);
                 p.set_mag_reference(mag_ref);
-                Stepper::Paper(p)
+                Stepper::Paper(Box::new(p))
             }
             Filter::Eskf(c) => {
                 let mut e = Eskf::new(q0, g, *c);
@@ -337,11 +364,17 @@ impl Stepper {
         }
     }
 
-    fn propagate(&mut self, s: &ImuSample, dt: f64) {
+    fn propagate(
+        &mut self,
+        prev: Option<(&Vector3<f64>, &Vector3<f64>)>,
+        s: &ImuSample,
+        dt: f64,
+        stance: bool,
+    ) {
         match self {
-            Stepper::Paper(p) => p.step(&s.acc, &s.gyro, s.mag.as_ref(), dt),
+            Stepper::Paper(p) => p.step(prev, &s.acc, &s.gyro, s.mag.as_ref(), dt, stance),
             Stepper::Eskf(e) => {
-                e.propagate(&s.acc, &s.gyro, dt);
+                e.propagate_from(prev, &s.acc, &s.gyro, dt);
                 if let Some(m) = &s.mag {
                     e.mag_heading(m);
                 }

@@ -9,9 +9,10 @@
 //! ```
 
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use crc::{CRC_16_IBM_3740, Crc, NoTable, Table};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use firmware_proto::radio::RadioFrame;
 use firmware_proto::usb::MAX_USB_ENCODED_LEN;
 use firmware_proto::{
@@ -119,27 +120,72 @@ fn stream() -> (Vec<u8>, u64) {
 
 fn decode_all(bytes: &[u8]) -> u64 {
     let mut decoder = StreamDecoder::new();
-    let mut samples = 0u64;
+    let mut sum = 0u64;
     for mut chunk in bytes.chunks(CHUNK) {
         while let Some(r) = decoder.feed(&mut chunk) {
+            // Typed payload decoding is part of the work; what the caller does with it is not.
             if let Ok(UsbFrame::Radio(rx)) = r
                 && let Payload::Imu(imu) = rx.frame.payload()
             {
-                samples += u64::from(imu.records()[3].accel_raw[2] as u16 & 1) + 4;
+                sum += u64::from(imu.samples[3].gyro[5]);
             }
         }
     }
     assert_eq!(decoder.stats().frames_dropped(), 0);
-    samples
+    sum
+}
+
+/// CPU time this thread has run (`CLOCK_THREAD_CPUTIME_ID`); `None` off Linux.
+fn thread_cpu_time() -> Option<Duration> {
+    #[cfg(target_os = "linux")]
+    {
+        use nix::time::{ClockId, clock_gettime};
+        let t = clock_gettime(ClockId::CLOCK_THREAD_CPUTIME_ID).ok()?;
+        Some(Duration::new(
+            u64::try_from(t.tv_sec()).ok()?,
+            u32::try_from(t.tv_nsec()).ok()?,
+        ))
+    }
+    #[cfg(not(target_os = "linux"))]
+    None
+}
+
+/// Times `iters` runs in CPU time of this thread, so that other processes sharing the cores
+/// do not count against the decoder; wall time where that is unavailable.
+fn cpu_timed(iters: u64, mut f: impl FnMut()) -> Duration {
+    let wall = Instant::now();
+    let cpu = thread_cpu_time();
+    for _ in 0..iters {
+        f();
+    }
+    match (cpu, thread_cpu_time()) {
+        (Some(a), Some(b)) => b.saturating_sub(a),
+        _ => wall.elapsed(),
+    }
 }
 
 fn bench_decode(c: &mut Criterion) {
     let (bytes, frames) = stream();
     let mut g = c.benchmark_group("stream_decode_64B_chunks");
     g.throughput(Throughput::Bytes(bytes.len() as u64));
-    g.bench_function("bytes", |b| b.iter(|| decode_all(black_box(&bytes))));
+    g.bench_function("wall_time_bytes", |b| {
+        b.iter(|| decode_all(black_box(&bytes)))
+    });
+    g.bench_function("cpu_time_bytes", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                black_box(decode_all(black_box(&bytes)));
+            })
+        })
+    });
     g.throughput(Throughput::Elements(frames));
-    g.bench_function("frames", |b| b.iter(|| decode_all(black_box(&bytes))));
+    g.bench_function("cpu_time_frames", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                black_box(decode_all(black_box(&bytes)));
+            })
+        })
+    });
     g.finish();
 }
 
@@ -153,14 +199,19 @@ fn bench_crc(c: &mut Criterion) {
     let table16 = Crc::<u16, Table<16>>::new(&CRC_16_IBM_3740);
     let mut g = c.benchmark_group("usb_crc_61B_frames");
     g.throughput(Throughput::Bytes(data.len() as u64));
-    g.bench_function("NoTable", |b| {
-        b.iter(|| data.chunks(61).fold(0u16, |a, f| a ^ no_table.checksum(f)))
+    let run = |iters, crc: &dyn Fn(&[u8]) -> u16| {
+        cpu_timed(iters, || {
+            black_box(data.chunks(61).fold(0u16, |a, f| a ^ crc(black_box(f))));
+        })
+    };
+    g.bench_function("cpu_time_NoTable", |b| {
+        b.iter_custom(|iters| run(iters, &|f| no_table.checksum(f)))
     });
-    g.bench_function("Table<1>", |b| {
-        b.iter(|| data.chunks(61).fold(0u16, |a, f| a ^ table1.checksum(f)))
+    g.bench_function("cpu_time_Table<1>", |b| {
+        b.iter_custom(|iters| run(iters, &|f| table1.checksum(f)))
     });
-    g.bench_function("Table<16>", |b| {
-        b.iter(|| data.chunks(61).fold(0u16, |a, f| a ^ table16.checksum(f)))
+    g.bench_function("cpu_time_Table<16>", |b| {
+        b.iter_custom(|iters| run(iters, &|f| table16.checksum(f)))
     });
     g.finish();
 }

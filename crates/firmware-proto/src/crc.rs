@@ -21,8 +21,7 @@ pub const USB_CRC: Crc<u16> = Crc::<u16>::new(&CRC_16_IBM_3740);
 ///
 /// The streaming decoder uses this one (see `benches/decode.rs` for the measured difference);
 /// a 16 × 256-entry table (8 KiB) is too large to be worth it on the receiver MCU.
-pub(crate) const USB_CRC_FAST: Crc<u16, Table<16>> =
-    Crc::<u16, Table<16>>::new(&CRC_16_IBM_3740);
+pub(crate) const USB_CRC_FAST: Crc<u16, Table<16>> = Crc::<u16, Table<16>>::new(&CRC_16_IBM_3740);
 
 /// The algorithm check value of [`RADIO_CRC`]: CRC-16/CMS of ASCII `"123456789"`.
 pub const RADIO_CRC_CHECK: u16 = 0xAEE7;

@@ -47,9 +47,6 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-#[cfg(feature = "std")]
-extern crate std;
-
 pub mod crc;
 pub mod error;
 pub mod nominal;

@@ -1,9 +1,17 @@
 //! Streaming decoder for the USB byte stream, fed in whatever chunks the serial port delivers.
 //!
-//! Bytes up to each 0x00 are collected in a fixed buffer of [`STREAM_BUFFER_LEN`] bytes (the
-//! longest valid encoded frame); a longer run is discarded up to the next 0x00. Each complete
-//! segment is COBS-decoded in place, CRC-checked and parsed. A bad frame costs only itself:
+//! Bytes up to each 0x00 are copied into a fixed buffer of [`STREAM_BUFFER_LEN`] bytes (the
+//! longest valid encoded frame); a longer run is discarded up to the next 0x00. At each 0x00
+//! the run is COBS-decoded in place, CRC-checked and parsed. A bad frame costs only itself:
 //! the next 0x00 always starts afresh.
+//!
+//! The in-place COBS decoding is written out here rather than taken from the `cobs` crate
+//! (which the encoders use). In a buffer shorter than 254 bytes no group can have code 0xFF,
+//! so every code byte after the first stands exactly where its group's implied 0x00 belongs:
+//! the decoded frame is the run without its first byte, with the code bytes zeroed. That
+//! touches one byte per group instead of moving every byte; `cobs::decode_in_place_report`
+//! took 38 % of the decode time in `benches/decode.rs`. The test
+//! `cobs_decoding_matches_the_cobs_crate` holds this decoding to the crate's results.
 
 use crate::error::DecodeError;
 use crate::usb::{MAX_USB_ENCODED_LEN, UsbFrame};
@@ -94,6 +102,7 @@ impl DecoderStats {
 /// ```
 #[derive(Debug, Clone)]
 pub struct StreamDecoder {
+    // Encoded bytes of the current frame, without delimiter.
     buf: [u8; STREAM_BUFFER_LEN],
     len: usize,
     // The current run overflowed the buffer: drop bytes until the next 0x00.
@@ -137,14 +146,19 @@ impl StreamDecoder {
         &self.stats
     }
 
-    /// Bytes of an incomplete frame held until its 0x00 arrives.
+    /// Bytes of an incomplete frame received and not yet accounted for (the frame ends at
+    /// its 0x00).
     pub fn pending_len(&self) -> usize {
         self.len
     }
 
     /// Drops any incomplete frame (counted as discarded), e.g. after the port was reopened.
     pub fn reset(&mut self) {
-        self.stats.bytes_discarded += self.len as u64;
+        self.stats.bytes_discarded += self.pending_len() as u64;
+        self.start_frame();
+    }
+
+    fn start_frame(&mut self) {
         self.len = 0;
         self.discarding = false;
     }
@@ -155,13 +169,10 @@ impl StreamDecoder {
     /// the next call). Call it in a loop until `None`; every call that returns `Some`
     /// consumed at least the delimiter that ended the frame, so the loop always ends.
     /// Errors are already counted in [`stats`](Self::stats).
-    pub fn feed<'d>(
-        &'d mut self,
-        input: &mut &[u8],
-    ) -> Option<Result<UsbFrame<'d>, DecodeError>> {
-        let (decoded_len, encoded_len) = loop {
+    pub fn feed<'d>(&'d mut self, input: &mut &[u8]) -> Option<Result<UsbFrame<'d>, DecodeError>> {
+        let encoded_len = loop {
             let data: &[u8] = input;
-            let Some(end) = data.iter().position(|&b| b == 0) else {
+            let Some(end) = memchr::memchr(0, data) else {
                 self.stats.bytes_received += data.len() as u64;
                 self.absorb(data);
                 *input = &[];
@@ -171,27 +182,30 @@ impl StreamDecoder {
             *input = rest.get(1..).unwrap_or_default();
             self.stats.bytes_received += end as u64 + 1;
             self.absorb(segment);
-            let encoded_len = self.len + 1;
-            self.len = 0;
-            if self.discarding {
-                self.discarding = false;
+            let run_len = self.len;
+            let too_long = self.discarding;
+            self.start_frame();
+            if too_long {
                 self.stats.bytes_discarded += 1;
-                return Some(Err(self.reject(DecodeError::FrameTooLong)));
+                self.stats.count(&DecodeError::FrameTooLong);
+                return Some(Err(DecodeError::FrameTooLong));
             }
-            if encoded_len == 1 {
+            if run_len == 0 {
+                // A delimiter right after a delimiter: nothing was sent.
                 self.stats.bytes_discarded += 1;
                 continue;
             }
-            let segment = self.buf.get_mut(..encoded_len - 1).unwrap_or_default();
-            match cobs::decode_in_place_report(segment) {
-                Ok(report) => break (report.frame_size(), encoded_len),
-                Err(_) => {
-                    self.stats.bytes_discarded += encoded_len as u64;
-                    return Some(Err(self.reject(DecodeError::BadCobs)));
-                }
+            let encoded_len = run_len + 1;
+            let run = self.buf.get_mut(..run_len).unwrap_or_default();
+            if !cobs_decode_in_place(run) {
+                self.stats.bytes_discarded += encoded_len as u64;
+                self.stats.count(&DecodeError::BadCobs);
+                return Some(Err(DecodeError::BadCobs));
             }
+            break encoded_len;
         };
-        let decoded = self.buf.get(..decoded_len).unwrap_or_default();
+        // The decoded frame is the run without its first (code) byte.
+        let decoded = self.buf.get(1..encoded_len - 1).unwrap_or_default();
         let result = UsbFrame::parse(decoded);
         match &result {
             Ok(_) => {
@@ -217,11 +231,6 @@ impl StreamDecoder {
         }
     }
 
-    fn reject(&mut self, e: DecodeError) -> DecodeError {
-        self.stats.count(&e);
-        e
-    }
-
     fn absorb(&mut self, segment: &[u8]) {
         if self.discarding {
             self.stats.bytes_discarded += segment.len() as u64;
@@ -240,4 +249,32 @@ impl StreamDecoder {
             }
         }
     }
+}
+
+// The in-place decoding below relies on no group having code 0xFF.
+const _: () = assert!(STREAM_BUFFER_LEN < 254);
+
+/// COBS-decodes a run (no 0x00 in it, shorter than 254 bytes) in place: afterwards
+/// `run[1..]` is the decoded frame. Returns whether the run was valid COBS.
+///
+/// Every group's code byte after the first sits where the previous group's implied 0x00
+/// goes, so decoding zeroes those bytes. A group that runs past the end is invalid; code
+/// 0xFF (no implied 0x00) would need 255 bytes, so in a shorter run it is always invalid.
+fn cobs_decode_in_place(run: &mut [u8]) -> bool {
+    let len = run.len();
+    let mut at = 0usize;
+    while let Some(code) = run.get_mut(at) {
+        let next = at + usize::from(*code);
+        if *code == 0 || next > len {
+            return false;
+        }
+        if at > 0 {
+            *code = 0;
+        }
+        if next == len {
+            return true;
+        }
+        at = next;
+    }
+    false
 }

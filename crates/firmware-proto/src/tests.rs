@@ -34,7 +34,10 @@ fn crc_zero_residue_over_data_and_big_endian_crc() {
 fn slice_by_16_table_agrees_with_default_table() {
     let data: [u8; 200] = core::array::from_fn(|i| (i * 37 + 11) as u8);
     for n in 0..data.len() {
-        assert_eq!(USB_CRC_FAST.checksum(&data[..n]), USB_CRC.checksum(&data[..n]));
+        assert_eq!(
+            USB_CRC_FAST.checksum(&data[..n]),
+            USB_CRC.checksum(&data[..n])
+        );
     }
 }
 

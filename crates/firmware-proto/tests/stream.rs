@@ -1,7 +1,11 @@
 //! Streaming decoder properties: round trips in any chunking, arbitrary bytes never panic and
 //! always make progress, damage costs exactly the damaged frames.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, reason = "test helpers: a panic is a test failure")]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers: a panic is a test failure"
+)]
 
 use firmware_proto::radio::RadioFrame;
 use firmware_proto::stream::STREAM_BUFFER_LEN;
@@ -84,19 +88,23 @@ fn payload() -> impl Strategy<Value = Payload> {
                 mcu_temp_adc,
             })
         ),
-        (any::<(u16, u8, u8, u16, u32)>(), any::<(u16, u16, u16, u32)>()).prop_map(
-            |((fw, acc, gyr, rate, clock), (period, c30, c85, up))| Payload::Info(InfoPayload {
-                firmware_version: fw,
-                accel_xyz_data_cfg: acc,
-                gyro_dlpf_fs: gyr,
-                sample_rate_hz: rate,
-                sample_clock_hz: clock,
-                sample_period_ticks_x256: period,
-                cal_adc_15t30: c30,
-                cal_adc_15t85: c85,
-                uptime_ticks: up,
-            })
-        ),
+        (
+            any::<(u16, u8, u8, u16, u32)>(),
+            any::<(u16, u16, u16, u32)>()
+        )
+            .prop_map(|((fw, acc, gyr, rate, clock), (period, c30, c85, up))| {
+                Payload::Info(InfoPayload {
+                    firmware_version: fw,
+                    accel_xyz_data_cfg: acc,
+                    gyro_dlpf_fs: gyr,
+                    sample_rate_hz: rate,
+                    sample_clock_hz: clock,
+                    sample_period_ticks_x256: period,
+                    cal_adc_15t30: c30,
+                    cal_adc_15t85: c85,
+                    uptime_ticks: up,
+                })
+            }),
     ]
 }
 
@@ -153,6 +161,34 @@ fn assert_accounting(d: &StreamDecoder) {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// The decoder's own COBS decoding agrees with the `cobs` crate on any run of bytes:
+    /// same validity, and a valid run yields what parsing the crate's output yields.
+    #[test]
+    fn cobs_decoding_matches_the_cobs_crate(
+        run in prop::collection::vec(1u8..=255, 1..STREAM_BUFFER_LEN),
+        frame in owned_frame(),
+        damage in any::<(usize, u8)>(),
+    ) {
+        // Arbitrary runs are almost never valid frames, so also try a damaged valid one.
+        let mut near = frame.encode();
+        near.pop();
+        let at = damage.0 % near.len();
+        near[at] = damage.1.max(1);
+        for run in [run, near] {
+            let mut copy = run.clone();
+            let oracle = cobs::decode_in_place_report(&mut copy)
+                .map(|r| UsbFrame::parse(&copy[..r.frame_size()]).map(|f| Owned::from_frame(&f)));
+            let mut d = StreamDecoder::new();
+            let mut input = &run[..];
+            prop_assert!(d.feed(&mut input).is_none());
+            let got = d.feed(&mut &[0u8][..]).map(|r| r.map(|f| Owned::from_frame(&f)));
+            match oracle {
+                Err(_) => prop_assert_eq!(got, Some(Err(DecodeError::BadCobs))),
+                Ok(parsed) => prop_assert_eq!(got, Some(parsed)),
+            }
+        }
+    }
 
     #[test]
     fn round_trip_in_random_chunks(

@@ -2,13 +2,17 @@
 //! Python implementation `tests/vectors/generate.py`): every vector decodes to the fields it
 //! states, and every valid one re-encodes to the same bytes.
 
-#![allow(clippy::unwrap_used, clippy::expect_used, reason = "test helpers: a panic is a test failure")]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "test helpers: a panic is a test failure"
+)]
 
 use firmware_proto::radio::RadioFrame;
 use firmware_proto::usb::MAX_USB_ENCODED_LEN;
 use firmware_proto::{
-    AuxPayload, ImuPayload, InfoPayload, Payload, RADIO_CRC, RadioPacket, StreamDecoder,
-    USB_CRC, UsbFrame,
+    AuxPayload, ImuPayload, InfoPayload, Payload, RADIO_CRC, RadioPacket, StreamDecoder, USB_CRC,
+    UsbFrame,
 };
 use serde_json::Value;
 
@@ -173,7 +177,10 @@ fn usb_vectors() {
             (UsbFrame::Status(s), "status") => {
                 assert_eq!(i64::from(s.timestamp_us), int(&j["timestamp_us"]));
                 assert_eq!(i64::from(s.packets_forwarded), int(&j["packets_forwarded"]));
-                assert_eq!(i64::from(s.radio_crc_failures), int(&j["radio_crc_failures"]));
+                assert_eq!(
+                    i64::from(s.radio_crc_failures),
+                    int(&j["radio_crc_failures"])
+                );
                 assert_eq!(
                     i64::from(s.radio_format_failures),
                     int(&j["radio_format_failures"])
@@ -184,7 +191,11 @@ fn usb_vectors() {
         }
         let mut decoded = [0u8; 80];
         let n = frame.write_decoded(&mut decoded).unwrap();
-        assert_eq!(decoded[..n], hex(&vec["decoded_hex"])[..], "{name}: decoded bytes");
+        assert_eq!(
+            decoded[..n],
+            hex(&vec["decoded_hex"])[..],
+            "{name}: decoded bytes"
+        );
         assert_eq!(UsbFrame::parse(&decoded[..n]), Ok(frame));
         let mut out = [0u8; MAX_USB_ENCODED_LEN];
         let m = frame.encode(&mut out).unwrap();
@@ -224,4 +235,14 @@ fn stream_vectors_in_every_chunk_size() {
             );
         }
     }
+}
+
+#[test]
+fn workspace_copy_for_python_tests_is_identical() {
+    // The Python tests read the copy at the workspace root; it must not drift.
+    assert_eq!(
+        include_str!("../../../tests/vectors/protocol_v1.json"),
+        include_str!("vectors/protocol_v1.json"),
+        "run: cp crates/firmware-proto/tests/vectors/protocol_v1.json tests/vectors/"
+    );
 }

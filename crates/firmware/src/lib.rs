@@ -13,9 +13,9 @@
 pub mod hw;
 pub mod init;
 pub mod regs;
-pub mod schedule;
 mod sampler;
+pub mod schedule;
 
 pub use hw::{Radio, SampleTimer, TempCalibration, TemperatureAdc};
 pub use init::InitError;
-pub use sampler::{Config, ConfigError, Firmware, SampleError, SampleOutcome, FIRMWARE_VERSION};
+pub use sampler::{Config, ConfigError, FIRMWARE_VERSION, Firmware, SampleError, SampleOutcome};

@@ -34,7 +34,10 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Self { device_address: 0x01, sample_rate_hz: 640 }
+        Self {
+            device_address: 0x01,
+            sample_rate_hz: 640,
+        }
     }
 }
 
@@ -54,7 +57,7 @@ impl Config {
             return Err(ConfigError::BroadcastAddress);
         }
         let r = self.sample_rate_hz;
-        if !(10..=1000).contains(&r) || r % 10 != 0 {
+        if !(10..=1000).contains(&r) || !r.is_multiple_of(10) {
             return Err(ConfigError::SampleRate(r));
         }
         Ok(())
@@ -67,6 +70,16 @@ pub struct SampleOutcome {
     /// Packets handed to the radio in this step.
     pub packets_sent: u8,
 }
+
+/// Result of one sample step with the error types of the bus, radio and ADC used.
+pub type SampleResult<I, R, T> = Result<
+    SampleOutcome,
+    SampleError<
+        <I as embedded_hal::i2c::ErrorType>::Error,
+        <R as Radio>::Error,
+        <T as TemperatureAdc>::Error,
+    >,
+>;
 
 /// A sample step that hit a hardware error (the firmware state stays consistent).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -93,6 +106,7 @@ pub struct Firmware {
     aux_phase: u16,
     info_phase: u16,
     mag_posted: bool,
+    pending_aux: Option<AuxPayload>,
     accel_cfg: u8,
     gyro_dlpf_fs: u8,
     temp_cal: TempCalibration,
@@ -111,7 +125,11 @@ impl Firmware {
         start_tick: u32,
     ) -> Result<Self, InitError<I::Error, T::Error>> {
         // an invalid build configuration falls back to the defaults rather than trapping
-        let cfg = if cfg.validate().is_ok() { cfg } else { Config::default() };
+        let cfg = if cfg.validate().is_ok() {
+            cfg
+        } else {
+            Config::default()
+        };
         // the HMC6343 needs 500 ms after power-up, so it goes first and the others overlap it
         init::hmc6343(i2c, delay)?;
         let accel_cfg = init::mma8451q(i2c, delay)?;
@@ -129,6 +147,7 @@ impl Firmware {
             aux_phase: 0,
             info_phase: 0,
             mag_posted: false,
+            pending_aux: None,
             accel_cfg,
             gyro_dlpf_fs,
             temp_cal: adc.calibration(),
@@ -152,8 +171,16 @@ impl Firmware {
         self.counter
     }
 
-    fn send<R: Radio, E, A>(&mut self, radio: &mut R, payload: Payload) -> Result<(), SampleError<E, R::Error, A>> {
-        let packet = RadioPacket { address: self.cfg.device_address, sequence: self.sequence, payload };
+    fn send<R: Radio, E, A>(
+        &mut self,
+        radio: &mut R,
+        payload: Payload,
+    ) -> Result<(), SampleError<E, R::Error, A>> {
+        let packet = RadioPacket {
+            address: self.cfg.device_address,
+            sequence: self.sequence,
+            payload,
+        };
         self.sequence = self.sequence.wrapping_add(1);
         let mut buf = [0u8; firmware_proto::radio::MAX_RADIO_FRAME_LEN];
         // the buffer fits the longest frame and the address was validated, so this cannot fail
@@ -178,7 +205,13 @@ impl Firmware {
     }
 
     fn read_aux<I: I2c, T: TemperatureAdc>(&mut self, i2c: &mut I, adc: &mut T) -> AuxPayload {
-        let mut aux = AuxPayload { counter: self.counter, flags: 0, mag: [0; 6], gyro_temp: [0; 2], mcu_temp_adc: 0 };
+        let mut aux = AuxPayload {
+            counter: self.counter,
+            flags: 0,
+            mag: [0; 6],
+            gyro_temp: [0; 2],
+            mcu_temp_adc: 0,
+        };
         if i2c.read(hmc6343::ADDRESS, &mut aux.mag).is_ok() {
             aux.flags |= AuxPayload::FLAG_MAG_VALID;
         } else {
@@ -202,7 +235,7 @@ impl Firmware {
         i2c: &mut I,
         radio: &mut R,
         adc: &mut T,
-    ) -> Result<SampleOutcome, SampleError<I::Error, R::Error, T::Error>> {
+    ) -> SampleResult<I, R, T> {
         let mut out = SampleOutcome::default();
         self.last_tick = self.schedule.advance();
         let counter = self.counter;
@@ -223,7 +256,9 @@ impl Firmware {
         let rec = &mut self.records[self.n_records];
         let read = i2c
             .write_read(mma8451q::ADDRESS, &[mma8451q::OUT_X_MSB], &mut rec.accel)
-            .and_then(|()| i2c.write_read(itg3200::ADDRESS, &[itg3200::GYRO_XOUT_H], &mut rec.gyro));
+            .and_then(|()| {
+                i2c.write_read(itg3200::ADDRESS, &[itg3200::GYRO_XOUT_H], &mut rec.gyro)
+            });
         if let Err(e) = read {
             self.n_records = 0;
             return Err(SampleError::I2c(e));
@@ -240,8 +275,9 @@ impl Firmware {
                 aux.flags &= !AuxPayload::FLAG_MAG_VALID;
                 aux.mag = [0; 6];
             }
-            self.send(radio, Payload::Aux(aux))?;
-            out.packets_sent += 1;
+            // sent right after the IMU packet that holds sample `counter`, so a receiver never
+            // sees an AUX reading before the sample row it belongs to
+            self.pending_aux = Some(aux);
         }
         self.aux_phase += 1;
         if self.aux_phase == self.aux_interval {
@@ -250,9 +286,16 @@ impl Firmware {
 
         if self.n_records == self.records.len() {
             self.n_records = 0;
-            let imu = ImuPayload { first_counter: self.first_counter, samples: self.records };
+            let imu = ImuPayload {
+                first_counter: self.first_counter,
+                samples: self.records,
+            };
             self.send(radio, Payload::Imu(imu))?;
             out.packets_sent += 1;
+            if let Some(aux) = self.pending_aux.take() {
+                self.send(radio, Payload::Aux(aux))?;
+                out.packets_sent += 1;
+            }
         }
         Ok(out)
     }

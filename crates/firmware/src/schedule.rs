@@ -22,7 +22,13 @@ impl SampleSchedule {
     /// Schedule for `rate_hz` samples/s (1..=ACLK_HZ) starting at tick `start`.
     pub const fn new(rate_hz: u16, start: u32) -> Self {
         let rate = if rate_hz == 0 { 1 } else { rate_hz as u32 };
-        Self { rate, whole: ACLK_HZ / rate, frac: ACLK_HZ % rate, acc: 0, next: start }
+        Self {
+            rate,
+            whole: ACLK_HZ / rate,
+            frac: ACLK_HZ % rate,
+            acc: 0,
+            next: start,
+        }
     }
 
     /// Tick of the next sample.
@@ -46,7 +52,11 @@ impl SampleSchedule {
     /// Nominal period × 256 in ticks, rounded (the INFO field; 51.2 ticks → 13107).
     pub const fn period_ticks_x256(&self) -> u16 {
         let v = ((ACLK_HZ as u64) * 256 + (self.rate as u64) / 2) / self.rate as u64;
-        if v > u16::MAX as u64 { u16::MAX } else { v as u16 }
+        if v > u16::MAX as u64 {
+            u16::MAX
+        } else {
+            v as u16
+        }
     }
 }
 

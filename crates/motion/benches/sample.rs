@@ -1,13 +1,15 @@
 //! Cost of one `sample(t)` per scenario (the simulator calls it 9.2 M times for 4 h at 640 Hz).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use motion::{Motion, ScenarioConfig};
+use motion::ScenarioConfig;
 use std::hint::black_box;
 
 fn bench_sample(c: &mut Criterion) {
     let mut group = c.benchmark_group("sample");
     for name in ScenarioConfig::NAMES {
-        let Ok(cfg) = ScenarioConfig::default_for(name) else { continue };
+        let Ok(cfg) = ScenarioConfig::default_for(name) else {
+            continue;
+        };
         let Ok(m) = cfg.build(1) else { continue };
         let dt = 1.0 / 640.0;
         let n = (m.duration_s() / dt) as u64;
@@ -23,5 +25,10 @@ fn bench_sample(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_sample);
+criterion_group! {
+    name = benches;
+    // No HTML plots: criterion's plotters backend needs system fonts, which CI machines may lack.
+    config = Criterion::default().without_plots();
+    targets = bench_sample
+}
 criterion_main!(benches);

@@ -4,8 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::MotionError;
 use crate::scenario::{
-    climate::ClimateConfig, cube::CubeConfig, mag_rotation::MagRotationConfig, static_pose::StaticConfig,
-    turntable::TurntableConfig, walk::WalkConfig,
+    climate::ClimateConfig, cube::CubeConfig, mag_rotation::MagRotationConfig,
+    static_pose::StaticConfig, turntable::TurntableConfig, walk::WalkConfig,
 };
 use crate::truth::Motion;
 
@@ -29,7 +29,14 @@ pub enum ScenarioConfig {
 
 impl ScenarioConfig {
     /// Names of all scenarios, in the order of the issue.
-    pub const NAMES: [&'static str; 6] = ["static", "cube", "turntable", "mag-rotation", "climate-chamber", "walk"];
+    pub const NAMES: [&'static str; 6] = [
+        "static",
+        "cube",
+        "turntable",
+        "mag-rotation",
+        "climate-chamber",
+        "walk",
+    ];
 
     /// The default configuration of the scenario called `name`.
     pub fn default_for(name: &str) -> Result<Self, MotionError> {

@@ -24,16 +24,27 @@ pub enum MotionError {
         limit: u64,
     },
     /// Unknown scenario name.
-    #[error("unknown scenario `{0}` (known: static, cube, turntable, mag-rotation, climate-chamber, walk)")]
+    #[error(
+        "unknown scenario `{0}` (known: static, cube, turntable, mag-rotation, climate-chamber, walk)"
+    )]
     UnknownScenario(String),
 }
 
 /// Checks `lo <= value <= hi` (and finiteness), naming the key in the error.
-pub(crate) fn check_range(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<f64, MotionError> {
+pub(crate) fn check_range(
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<f64, MotionError> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(value)
     } else {
-        Err(MotionError::InvalidParameter { name, value, reason: range_reason(lo, hi) })
+        Err(MotionError::InvalidParameter {
+            name,
+            value,
+            reason: range_reason(lo, hi),
+        })
     }
 }
 
@@ -42,7 +53,11 @@ pub(crate) fn check_positive(name: &'static str, value: f64, hi: f64) -> Result<
     if value.is_finite() && value > 0.0 && value <= hi {
         Ok(value)
     } else {
-        Err(MotionError::InvalidParameter { name, value, reason: "must be positive, finite and not absurdly large" })
+        Err(MotionError::InvalidParameter {
+            name,
+            value,
+            reason: "must be positive, finite and not absurdly large",
+        })
     }
 }
 

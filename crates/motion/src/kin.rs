@@ -18,7 +18,13 @@ pub(crate) struct Kin {
 impl Kin {
     /// At rest in pose `q_nb` at `pos`.
     pub fn at_rest(pos: Vector3<f64>, q_nb: UnitQuaternion<f64>) -> Self {
-        Self { pos, vel: Vector3::zeros(), acc: Vector3::zeros(), q_nb, omega_b: Vector3::zeros() }
+        Self {
+            pos,
+            vel: Vector3::zeros(),
+            acc: Vector3::zeros(),
+            q_nb,
+            omega_b: Vector3::zeros(),
+        }
     }
 
     /// Adds gravity (`f = a − g`, with `g = (0, 0, −gravity)`) and rotates into the body frame.

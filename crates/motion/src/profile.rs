@@ -1,8 +1,8 @@
 //! Smooth scalar profiles with analytic derivatives, the building blocks of every trajectory.
 //!
-//! All profiles are C2: value, rate and acceleration are continuous, and the rate and acceleration
-//! vanish at the ends of their windows, so that profiles joined end to end (or clamped outside their
-//! window) stay C2. That is what makes integrated specific force and angular rate reproduce position
+//! All profiles are at least C2: value, rate and acceleration are continuous, and the rate and
+//! acceleration vanish at the ends of their windows, so that profiles joined end to end (or clamped
+//! outside their window) stay C2. The `_c3` variants also have zero jerk at their ends (C3). That is what makes integrated specific force and angular rate reproduce position
 //! and attitude exactly.
 
 /// A scalar and its first two time derivatives at one instant.
@@ -27,7 +27,11 @@ impl Jet {
 pub fn min_jerk(u: f64) -> (f64, f64, f64) {
     let u2 = u * u;
     let w = 1.0 - u;
-    (u2 * u * (10.0 - 15.0 * u + 6.0 * u2), 30.0 * u2 * w * w, 60.0 * u * w * (1.0 - 2.0 * u))
+    (
+        u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
+        30.0 * u2 * w * w,
+        60.0 * u * w * (1.0 - 2.0 * u),
+    )
 }
 
 /// `∫₀ᵘ s(x) dx = 2.5u⁴ − 3u⁵ + u⁶` of the minimum-jerk step (for integrated rate ramps).
@@ -40,13 +44,50 @@ pub fn min_jerk_integral(u: f64) -> f64 {
 pub fn bump(u: f64) -> (f64, f64, f64) {
     let w = u * (1.0 - u);
     let dw = 1.0 - 2.0 * u;
-    (64.0 * w * w * w, 192.0 * w * w * dw, 64.0 * (6.0 * w * dw * dw - 6.0 * w * w))
+    (
+        64.0 * w * w * w,
+        192.0 * w * w * dw,
+        64.0 * (6.0 * w * dw * dw - 6.0 * w * w),
+    )
+}
+
+/// Septic "smootherstep" `s(u) = 35u⁴ − 84u⁵ + 70u⁶ − 20u⁷`: also zero jerk at both ends (C3
+/// joins). Returns `(s, ds/du, d²s/du²)`.
+pub fn smoother_step(u: f64) -> (f64, f64, f64) {
+    let w = 1.0 - u;
+    let uw = u * w;
+    let u2 = u * u;
+    (
+        u2 * u2 * (35.0 - 84.0 * u + 70.0 * u2 - 20.0 * u2 * u),
+        140.0 * uw * uw * uw,
+        420.0 * uw * uw * (1.0 - 2.0 * u),
+    )
+}
+
+/// C3 bump `b(u) = 256 u⁴ (1 − u)⁴` (peak 1 at `u = ½`): returns `(b, db/du, d²b/du²)`.
+pub fn bump_c3(u: f64) -> (f64, f64, f64) {
+    let w = u * (1.0 - u);
+    let dw = 1.0 - 2.0 * u;
+    (
+        256.0 * w * w * w * w,
+        1024.0 * w * w * w * dw,
+        256.0 * (12.0 * w * w * dw * dw - 8.0 * w * w * w),
+    )
 }
 
 /// Minimum-jerk step from `a` (before `t0`) to `b` (after `t1`), as a function of time `t` (s).
 ///
 /// `t1 > t0` is required (callers validate durations).
 pub fn step(t: f64, t0: f64, t1: f64, a: f64, b: f64) -> Jet {
+    step_with(min_jerk, t, t0, t1, a, b)
+}
+
+/// [`step`] with a C3 [`smoother_step`] instead of the minimum-jerk quintic.
+pub fn step_c3(t: f64, t0: f64, t1: f64, a: f64, b: f64) -> Jet {
+    step_with(smoother_step, t, t0, t1, a, b)
+}
+
+fn step_with(shape: fn(f64) -> (f64, f64, f64), t: f64, t0: f64, t1: f64, a: f64, b: f64) -> Jet {
     if t <= t0 {
         return Jet::constant(a);
     }
@@ -54,19 +95,36 @@ pub fn step(t: f64, t0: f64, t1: f64, a: f64, b: f64) -> Jet {
         return Jet::constant(b);
     }
     let inv = 1.0 / (t1 - t0);
-    let (s, ds, dds) = min_jerk((t - t0) * inv);
+    let (s, ds, dds) = shape((t - t0) * inv);
     let h = b - a;
-    Jet { v: a + h * s, d: h * ds * inv, dd: h * dds * inv * inv }
+    Jet {
+        v: a + h * s,
+        d: h * ds * inv,
+        dd: h * dds * inv * inv,
+    }
 }
 
 /// Bump of height `amp` on `[t0, t1]`, zero outside, as a function of time `t` (s).
 pub fn pulse(t: f64, t0: f64, t1: f64, amp: f64) -> Jet {
+    pulse_with(bump, t, t0, t1, amp)
+}
+
+/// [`pulse`] with the C3 [`bump_c3`].
+pub fn pulse_c3(t: f64, t0: f64, t1: f64, amp: f64) -> Jet {
+    pulse_with(bump_c3, t, t0, t1, amp)
+}
+
+fn pulse_with(shape: fn(f64) -> (f64, f64, f64), t: f64, t0: f64, t1: f64, amp: f64) -> Jet {
     if t <= t0 || t >= t1 {
         return Jet::constant(0.0);
     }
     let inv = 1.0 / (t1 - t0);
-    let (b, db, ddb) = bump((t - t0) * inv);
-    Jet { v: amp * b, d: amp * db * inv, dd: amp * ddb * inv * inv }
+    let (b, db, ddb) = shape((t - t0) * inv);
+    Jet {
+        v: amp * b,
+        d: amp * db * inv,
+        dd: amp * ddb * inv * inv,
+    }
 }
 
 #[cfg(test)]
@@ -89,6 +147,8 @@ mod tests {
     fn min_jerk_and_bump_derivatives_are_consistent() {
         check_derivatives(min_jerk);
         check_derivatives(bump);
+        check_derivatives(smoother_step);
+        check_derivatives(bump_c3);
         check_derivatives(|u| (min_jerk_integral(u), min_jerk(u).0, min_jerk(u).1));
     }
 

@@ -57,7 +57,11 @@ pub fn sample_grid(m: &dyn Motion, rate_hz: f64) -> impl Iterator<Item = TruthSa
         // Small tolerance so that a duration that is an exact multiple of the period includes its
         // end sample despite rounding.
         let last = (m.duration_s() * rate_hz * (1.0 + 1e-12)).floor();
-        if last.is_finite() && last >= 0.0 { last as u64 + 1 } else { 0 }
+        if last.is_finite() && last >= 0.0 {
+            last as u64 + 1
+        } else {
+            0
+        }
     } else {
         0
     };

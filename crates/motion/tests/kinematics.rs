@@ -5,21 +5,38 @@ mod common;
 
 use common::{diff_errors, strapdown};
 use motion::{
-    ClimateConfig, CubeConfig, MagRotationConfig, Motion, STANDARD_GRAVITY, ScenarioConfig, StaticConfig,
-    TurntableConfig, WalkConfig, sample_grid,
+    ClimateConfig, CubeConfig, MagRotationConfig, Motion, STANDARD_GRAVITY, ScenarioConfig,
+    StaticConfig, TurntableConfig, WalkConfig, sample_grid,
 };
 use nalgebra::Vector3;
 
 fn short_scenarios() -> Vec<(&'static str, Box<dyn Motion>)> {
     // The static and climate scenarios are hours long but trivially static; shorten them so that
     // strapdown over the whole scenario stays fast.
-    let st = StaticConfig { duration_s: 60.0, roll_deg: 10.0, pitch_deg: -20.0, yaw_deg: 30.0, ..Default::default() };
-    let cl = ClimateConfig { hold_start_s: 10.0, ramp_s: 30.0, hold_end_s: 10.0, ..Default::default() };
+    let st = StaticConfig {
+        duration_s: 60.0,
+        roll_deg: 10.0,
+        pitch_deg: -20.0,
+        yaw_deg: 30.0,
+        ..Default::default()
+    };
+    let cl = ClimateConfig {
+        hold_start_s: 10.0,
+        ramp_s: 30.0,
+        hold_end_s: 10.0,
+        ..Default::default()
+    };
     vec![
         ("static", Box::new(st.build(1).unwrap())),
         ("cube", Box::new(CubeConfig::default().build(2).unwrap())),
-        ("turntable", Box::new(TurntableConfig::default().build(3).unwrap())),
-        ("mag-rotation", Box::new(MagRotationConfig::default().build(4).unwrap())),
+        (
+            "turntable",
+            Box::new(TurntableConfig::default().build(3).unwrap()),
+        ),
+        (
+            "mag-rotation",
+            Box::new(MagRotationConfig::default().build(4).unwrap()),
+        ),
         ("climate-chamber", Box::new(cl.build(5).unwrap())),
         ("walk", Box::new(WalkConfig::default().build(6).unwrap())),
     ]
@@ -28,7 +45,10 @@ fn short_scenarios() -> Vec<(&'static str, Box<dyn Motion>)> {
 #[test]
 fn derivatives_match_finite_differences_in_every_scenario() {
     for name in ScenarioConfig::NAMES {
-        let m = ScenarioConfig::default_for(name).unwrap().build(11).unwrap();
+        let m = ScenarioConfig::default_for(name)
+            .unwrap()
+            .build(11)
+            .unwrap();
         let e = diff_errors(m.as_ref(), STANDARD_GRAVITY, 3000, 42);
         println!("{name}: {e:?}");
         assert!(e.vel < 1e-6, "{name}: velocity vs d(pos)/dt: {e:?}");
@@ -41,9 +61,18 @@ fn derivatives_match_finite_differences_in_every_scenario() {
 fn strapdown_reproduces_pose_in_every_scenario() {
     for (name, m) in short_scenarios() {
         let e = strapdown(m.as_ref(), 640.0, STANDARD_GRAVITY);
-        println!("{name}: {} samples, max position error {:.3e} m, attitude {:.3e}°", e.samples, e.pos, e.att.to_degrees());
+        println!(
+            "{name}: {} samples, max position error {:.3e} m, attitude {:.3e}°",
+            e.samples,
+            e.pos,
+            e.att.to_degrees()
+        );
         assert!(e.pos < 0.01, "{name}: position error {} m", e.pos);
-        assert!(e.att.to_degrees() < 0.1, "{name}: attitude error {}°", e.att.to_degrees());
+        assert!(
+            e.att.to_degrees() < 0.1,
+            "{name}: attitude error {}°",
+            e.att.to_degrees()
+        );
     }
 }
 
@@ -56,7 +85,9 @@ fn rest_is_exact_and_specific_force_is_gravity_at_rest() {
                 rest += 1;
                 assert_eq!(s.vel, Vector3::zeros(), "{name} t={}", s.t);
                 assert_eq!(s.omega_b, Vector3::zeros(), "{name} t={}", s.t);
-                let expect = s.q_nb.inverse_transform_vector(&Vector3::new(0.0, 0.0, STANDARD_GRAVITY));
+                let expect =
+                    s.q_nb
+                        .inverse_transform_vector(&Vector3::new(0.0, 0.0, STANDARD_GRAVITY));
                 // Nothing but gravity: only the rotation's rounding separates the two.
                 assert!((s.f_b - expect).norm() < 1e-12, "{name} t={}", s.t);
             }
@@ -87,13 +118,25 @@ fn sampling_is_deterministic_in_the_seed() {
         let t = a.duration_s() * 0.37;
         assert_eq!(a.sample(t), b.sample(t), "{name}");
     }
-    let (a, b) = (WalkConfig::default().build(1).unwrap(), WalkConfig::default().build(2).unwrap());
-    assert_ne!(a.sample(20.0).pos, b.sample(20.0).pos, "the seed must vary the walk");
+    let (a, b) = (
+        WalkConfig::default().build(1).unwrap(),
+        WalkConfig::default().build(2).unwrap(),
+    );
+    assert_ne!(
+        a.sample(20.0).pos,
+        b.sample(20.0).pos,
+        "the seed must vary the walk"
+    );
 }
 
 #[test]
 fn sample_grid_uses_exact_times() {
-    let m = StaticConfig { duration_s: 1.0, ..Default::default() }.build(0).unwrap();
+    let m = StaticConfig {
+        duration_s: 1.0,
+        ..Default::default()
+    }
+    .build(0)
+    .unwrap();
     let t: Vec<f64> = sample_grid(&m, 640.0).map(|s| s.t).collect();
     assert_eq!(t.len(), 641);
     assert_eq!(t[640], 1.0);

@@ -1,10 +1,10 @@
 //! Properties of the individual scenarios that calibration and tracking rely on.
 
 use motion::{
-    ClimateConfig, CubeConfig, EdgeSet, MagRotationConfig, Motion, MotionError, STANDARD_GRAVITY, ScenarioConfig,
-    StaticConfig, TurntableConfig, WalkConfig, cube_pose_up_vectors, sample_grid,
+    ClimateConfig, CubeConfig, EdgeSet, MagRotationConfig, Motion, MotionError, STANDARD_GRAVITY,
+    ScenarioConfig, StaticConfig, TurntableConfig, WalkConfig, cube_pose_up_vectors, sample_grid,
 };
-use nalgebra::{DMatrix, SMatrix, Vector3};
+use nalgebra::{DMatrix, Vector3};
 
 const G: f64 = STANDARD_GRAVITY;
 
@@ -25,7 +25,9 @@ fn cube_pose_forces(m: &dyn Motion) -> Vec<(u32, Vector3<f64>, usize)> {
             assert!(!s.label.stationary, "unlabelled rest at t={}", s.t);
         }
     }
-    out.into_iter().map(|(p, f, n)| (p, f / n as f64, n)).collect()
+    out.into_iter()
+        .map(|(p, f, n)| (p, f / n as f64, n))
+        .collect()
 }
 
 /// Jacobian (12×9) of the norm residual `‖T·K·(a − b)‖ − g` with respect to
@@ -34,7 +36,17 @@ fn norm_model_jacobian(forces: &[Vector3<f64>]) -> DMatrix<f64> {
     let mut j = DMatrix::zeros(forces.len(), 9);
     for (i, a) in forces.iter().enumerate() {
         let u = a / a.norm();
-        let row = [-u.x, -u.y, -u.z, a.x * u.x, a.y * u.y, a.z * u.z, u.x * a.y, u.x * a.z, u.y * a.z];
+        let row = [
+            -u.x,
+            -u.y,
+            -u.z,
+            a.x * u.x,
+            a.y * u.y,
+            a.z * u.z,
+            u.x * a.y,
+            u.x * a.z,
+            u.y * a.z,
+        ];
         for (c, v) in row.iter().enumerate() {
             j[(i, c)] = *v;
         }
@@ -46,12 +58,20 @@ fn norm_model_jacobian(forces: &[Vector3<f64>]) -> DMatrix<f64> {
 fn scaled_singular_values(j: &DMatrix<f64>) -> Vec<f64> {
     let mut js = j.clone();
     for mut c in js.column_iter_mut() {
+        // A column that is zero up to rounding stays zero rather than being blown up to unit norm.
         let n = c.norm();
-        if n > 0.0 {
+        if n > 1e-9 {
             c /= n;
+        } else {
+            c.fill(0.0);
         }
     }
-    let mut sv: Vec<f64> = js.svd(false, false).singular_values.iter().copied().collect();
+    let mut sv: Vec<f64> = js
+        .svd(false, false)
+        .singular_values
+        .iter()
+        .copied()
+        .collect();
     sv.sort_by(|a, b| b.total_cmp(a));
     sv
 }
@@ -67,14 +87,23 @@ fn cube_poses_are_the_stated_orientations() {
         assert_eq!(*p as usize, i + 1);
         // 10 s dwell at 100 Hz, ±1 sample at the segment edges.
         assert!((*n as i64 - 1000).abs() <= 1, "pose {p}: {n} samples");
-        assert!((f - up[i] * G).norm() < 1e-9, "pose {p}: {f} vs {}", up[i] * G);
+        assert!(
+            (f - up[i] * G).norm() < 1e-9,
+            "pose {p}: {f} vs {}",
+            up[i] * G
+        );
     }
     // Faces: exactly one axis carries gravity; edges: two axes at 45°.
     for u in &up[..6] {
         assert_eq!(u.iter().filter(|c| c.abs() == 1.0).count(), 1);
     }
     for u in &up[6..] {
-        assert_eq!(u.iter().filter(|c| (c.abs() - 0.5f64.sqrt()).abs() < 1e-15).count(), 2);
+        assert_eq!(
+            u.iter()
+                .filter(|c| (c.abs() - 0.5f64.sqrt()).abs() < 1e-15)
+                .count(),
+            2
+        );
     }
     assert_eq!(m.duration_s(), 12.0 * 10.0 + 11.0 * 3.0);
 }
@@ -87,20 +116,36 @@ fn cube_jacobian_rank() {
     let cond = sv[0] / sv[8];
     println!("observable edge set: singular values {sv:.3?}, condition {cond:.2}");
     assert!(sv[8] > 0.1, "all nine parameters observable: {sv:?}");
-    assert!(cond < 20.0, "condition number {cond}");
+    assert!(cond < 5.0, "condition number {cond}");
 
     // The paper's tilts about x and y only: the x–y coupling column is identically zero.
-    let paper = cube_pose_forces(&CubeConfig { edges: EdgeSet::PaperXy, ..Default::default() }.build(1).unwrap());
+    let paper = cube_pose_forces(
+        &CubeConfig {
+            edges: EdgeSet::PaperXy,
+            ..Default::default()
+        }
+        .build(1)
+        .unwrap(),
+    );
     let forces: Vec<_> = paper.iter().map(|p| p.1).collect();
     let j = norm_model_jacobian(&forces);
-    assert!(j.column(6).norm() < 1e-9, "x–y coupling must be unobservable with tilts about x and y");
+    assert!(
+        j.column(6).norm() < 1e-9,
+        "x–y coupling must be unobservable with tilts about x and y"
+    );
     let sv = scaled_singular_values(&j);
     assert!(sv[7] > 0.1 && sv[8] < 1e-9, "rank 8: {sv:?}");
 
-    // Faces alone: no misalignment term at all.
+    // Faces alone: biases and scales are fixed (two opposite faces per axis), misalignment is not.
     let j = norm_model_jacobian(&forces[..6]);
-    let sv = scaled_singular_values(&j);
-    assert!(sv[5] > 0.1 && sv[6] < 1e-9, "faces only: rank 6: {sv:?}");
+    for c in 6..9 {
+        assert!(
+            j.column(c).norm() < 1e-9,
+            "faces only: misalignment column {c} must vanish"
+        );
+    }
+    let sv = scaled_singular_values(&j.columns(0, 6).into_owned());
+    assert!(sv[5] > 0.1, "faces only: bias and scale observable: {sv:?}");
 }
 
 #[test]
@@ -131,7 +176,10 @@ fn turntable_rates_are_exact_and_labelled() {
     for (k, (w, n)) in runs.iter().enumerate() {
         let rate = (-400.0 + 100.0 * (k % 9) as f64).to_radians();
         assert_eq!(*w, axes[k / 9] * rate, "segment {k}");
-        assert!((*n as i64 - 900).abs() <= 1, "segment {k}: {n} samples of constant rate");
+        assert!(
+            (*n as i64 - 900).abs() <= 1,
+            "segment {k}: {n} samples of constant rate"
+        );
     }
     // Mounted with the rotation axis vertical: gravity stays on that body axis.
     let s = m.sample(50.5);
@@ -152,35 +200,72 @@ fn climate_chamber_ramps_temperature() {
 
 #[test]
 fn static_holds_the_configured_pose_for_four_hours() {
-    let cfg = StaticConfig { roll_deg: 90.0, ..Default::default() };
+    let cfg = StaticConfig {
+        roll_deg: 90.0,
+        ..Default::default()
+    };
     let m = cfg.build(0).unwrap();
     assert_eq!(m.duration_s(), 4.0 * 3600.0);
     let s = m.sample(7000.0);
     // Rolled 90° about x: R = Rx(90°) turns body y to the vertical, so gravity reads on +y.
-    assert!((s.f_b - Vector3::new(0.0, G, 0.0)).norm() < 1e-12, "{}", s.f_b);
+    assert!(
+        (s.f_b - Vector3::new(0.0, G, 0.0)).norm() < 1e-12,
+        "{}",
+        s.f_b
+    );
     assert_eq!(s.temp_c, 25.0);
 }
 
+/// Singular values (descending, columns normalised) of the ellipsoid-fit design matrix
+/// `[x², y², z², xy, xz, yz, x, y, z]` of the body-frame field directions during `m`. The constant
+/// term is left out: points on a sphere make it collinear with `x² + y² + z²`.
+fn ellipsoid_design_singular_values(m: &dyn Motion, field: Vector3<f64>) -> Vec<f64> {
+    let rows: Vec<[f64; 9]> = sample_grid(m, 20.0)
+        .map(|s| {
+            let b = s.q_nb.inverse_transform_vector(&field);
+            [
+                b.x * b.x,
+                b.y * b.y,
+                b.z * b.z,
+                b.x * b.y,
+                b.x * b.z,
+                b.y * b.z,
+                b.x,
+                b.y,
+                b.z,
+            ]
+        })
+        .collect();
+    let j = DMatrix::from_fn(rows.len(), 9, |r, c| rows[r][c]);
+    scaled_singular_values(&j)
+}
+
 #[test]
-fn mag_rotation_covers_the_sphere_of_field_directions() {
+fn mag_rotation_makes_an_ellipsoid_fit_well_posed_for_any_field() {
     let m = MagRotationConfig::default().build(0).unwrap();
     assert!((m.duration_s() - 121.0).abs() < 1e-9);
-    let dip = 65f64.to_radians();
-    let field = Vector3::new(0.0, dip.cos(), -dip.sin());
-    let mut scatter = SMatrix::<f64, 3, 3>::zeros();
-    let mut octants = [0usize; 8];
-    let mut n = 0.0;
-    for s in sample_grid(&m, 50.0) {
-        let b = s.q_nb.inverse_transform_vector(&field);
-        scatter += b * b.transpose();
-        octants[usize::from(b.x > 0.0) | usize::from(b.y > 0.0) << 1 | usize::from(b.z > 0.0) << 2] += 1;
-        n += 1.0;
+    for dip_deg in [0.0f64, 30.0, 65.0, 90.0] {
+        for heading_deg in [0.0f64, 45.0, 200.0] {
+            let (dip, hd) = (dip_deg.to_radians(), heading_deg.to_radians());
+            let field = Vector3::new(dip.cos() * hd.sin(), dip.cos() * hd.cos(), -dip.sin());
+            let sv = ellipsoid_design_singular_values(&m, field);
+            let cond = sv[0] / sv[8];
+            println!(
+                "dip {dip_deg}°, heading {heading_deg}°: ellipsoid design condition {cond:.1}"
+            );
+            assert!(
+                cond < 15.0,
+                "dip {dip_deg}°, heading {heading_deg}°: condition {cond}, {sv:?}"
+            );
+        }
     }
-    let eig = (scatter / n).symmetric_eigenvalues();
-    let (lo, hi) = (eig.min(), eig.max());
-    println!("field-direction scatter eigenvalues {eig:.3?}, octants {octants:?}");
-    assert!(lo / hi > 0.3, "field directions concentrated: {eig:?}");
-    assert!(octants.iter().all(|&c| c > 0), "octants {octants:?}");
+    // Turns about the body axes only cannot see the x–y term of a vertical field.
+    let xyz = MagRotationConfig {
+        axes: vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        ..Default::default()
+    };
+    let sv = ellipsoid_design_singular_values(&xyz.build(0).unwrap(), Vector3::new(0.0, 0.0, -1.0));
+    assert!(sv[8] < 1e-9, "{sv:?}");
 }
 
 #[test]
@@ -193,18 +278,82 @@ fn configs_have_defaults_and_reject_bad_values() {
         assert_eq!(back, cfg);
     }
     let partial: ScenarioConfig = serde_json::from_str(r#"{"scenario":"walk","laps":1}"#).unwrap();
-    assert_eq!(partial, ScenarioConfig::Walk(WalkConfig { laps: 1, ..Default::default() }));
+    assert_eq!(
+        partial,
+        ScenarioConfig::Walk(WalkConfig {
+            laps: 1,
+            ..Default::default()
+        })
+    );
     assert!(serde_json::from_str::<ScenarioConfig>(r#"{"scenario":"walk","lapz":1}"#).is_err());
-    assert!(matches!(ScenarioConfig::default_for("jog"), Err(MotionError::UnknownScenario(_))));
+    assert!(matches!(
+        ScenarioConfig::default_for("jog"),
+        Err(MotionError::UnknownScenario(_))
+    ));
 
-    let bad = WalkConfig { stride_length_m: 0.0, ..Default::default() }.build(0);
-    assert!(matches!(bad, Err(MotionError::InvalidParameter { name: "stride_length_m", .. })), "{bad:?}");
-    let huge = WalkConfig { loop_length_m: 1e5, laps: 10_000, ..Default::default() }.build(0);
-    assert!(matches!(huge, Err(MotionError::TooLarge { .. })), "{huge:?}");
-    assert!(StaticConfig { duration_s: f64::NAN, ..Default::default() }.build(0).is_err());
-    assert!(TurntableConfig { axes: "xq".into(), ..Default::default() }.build(0).is_err());
-    assert!(TurntableConfig { ramp_s: 20.0, ..Default::default() }.build(0).is_err());
-    assert!(MagRotationConfig { axes: vec![[0.0, 0.0, 0.0]], ..Default::default() }.build(0).is_err());
-    let msg = CubeConfig { dwell_s: -1.0, ..Default::default() }.build(0).unwrap_err().to_string();
+    let bad = WalkConfig {
+        stride_length_m: 0.0,
+        ..Default::default()
+    }
+    .build(0);
+    assert!(
+        matches!(
+            bad,
+            Err(MotionError::InvalidParameter {
+                name: "stride_length_m",
+                ..
+            })
+        ),
+        "{bad:?}"
+    );
+    let huge = WalkConfig {
+        loop_length_m: 1e5,
+        laps: 10_000,
+        ..Default::default()
+    }
+    .build(0);
+    assert!(
+        matches!(huge, Err(MotionError::TooLarge { .. })),
+        "{huge:?}"
+    );
+    assert!(
+        StaticConfig {
+            duration_s: f64::NAN,
+            ..Default::default()
+        }
+        .build(0)
+        .is_err()
+    );
+    assert!(
+        TurntableConfig {
+            axes: "xq".into(),
+            ..Default::default()
+        }
+        .build(0)
+        .is_err()
+    );
+    assert!(
+        TurntableConfig {
+            ramp_s: 20.0,
+            ..Default::default()
+        }
+        .build(0)
+        .is_err()
+    );
+    assert!(
+        MagRotationConfig {
+            axes: vec![[0.0, 0.0, 0.0]],
+            ..Default::default()
+        }
+        .build(0)
+        .is_err()
+    );
+    let msg = CubeConfig {
+        dwell_s: -1.0,
+        ..Default::default()
+    }
+    .build(0)
+    .unwrap_err()
+    .to_string();
     assert!(msg.contains("dwell_s"), "{msg}");
 }

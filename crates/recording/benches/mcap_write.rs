@@ -48,17 +48,28 @@ fn write_seconds(path: &std::path::Path, seconds: u64) -> u64 {
                 stamp: ros2::Time::from_ns(t),
                 frame_id: "imu_1".into(),
             };
-            rec.write_mag(1, t, 0, &ros2::MagneticField {
-                header: h.clone(),
-                magnetic_field: [20e-6, 1e-6, -40e-6].into(),
-                magnetic_field_covariance: [0.0; 9],
-            })
+            rec.write_mag(
+                1,
+                t,
+                0,
+                &ros2::MagneticField {
+                    header: h.clone(),
+                    magnetic_field: [20e-6, 1e-6, -40e-6].into(),
+                    magnetic_field_covariance: [0.0; 9],
+                },
+            )
             .unwrap();
-            rec.write_temperature(1, TempSensor::Mcu, t, 0, &ros2::Temperature {
-                header: h,
-                temperature: 25.0,
-                variance: 0.0,
-            })
+            rec.write_temperature(
+                1,
+                TempSensor::Mcu,
+                t,
+                0,
+                &ros2::Temperature {
+                    header: h,
+                    temperature: 25.0,
+                    variance: 0.0,
+                },
+            )
             .unwrap();
         }
     }

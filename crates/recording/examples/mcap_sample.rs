@@ -46,41 +46,58 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for j in 0..4u64 {
             let i = 4 * k + j;
             let ts = T0 + i * 1_562_500;
-            let msg =
-                ros2::Imu::without_orientation(header(ts), [0.001 * i as f64, -0.5, 0.25], [
-                    0.0, 0.0, 9.81,
-                ]);
+            let msg = ros2::Imu::without_orientation(
+                header(ts),
+                [0.001 * i as f64, -0.5, 0.25],
+                [0.0, 0.0, 9.81],
+            );
             rec.write_imu(7, t, (k % 256) as u32, &msg)?;
         }
         if k % 16 == 0 {
             let j = k / 16;
-            rec.write_mag(7, t, (k % 256) as u32, &ros2::MagneticField {
-                header: header(t),
-                magnetic_field: [20e-6, 0.0, -40e-6].into(),
-                magnetic_field_covariance: [0.0; 9],
-            })?;
-            rec.write_temperature(7, TempSensor::Mcu, t, (k % 256) as u32, &ros2::Temperature {
-                header: header(t),
-                temperature: 25.0 + 0.01 * j as f64,
-                variance: 0.0,
-            })?;
+            rec.write_mag(
+                7,
+                t,
+                (k % 256) as u32,
+                &ros2::MagneticField {
+                    header: header(t),
+                    magnetic_field: [20e-6, 0.0, -40e-6].into(),
+                    magnetic_field_covariance: [0.0; 9],
+                },
+            )?;
+            rec.write_temperature(
+                7,
+                TempSensor::Mcu,
+                t,
+                (k % 256) as u32,
+                &ros2::Temperature {
+                    header: header(t),
+                    temperature: 25.0 + 0.01 * j as f64,
+                    variance: 0.0,
+                },
+            )?;
         }
         if k % 40 == 0 {
             let j = k / 40;
-            rec.write_pose(7, t, j as u32, &ros2::PoseStamped {
-                header: ros2::Header {
-                    stamp: ros2::Time::from_ns(t),
-                    frame_id: "world".into(),
-                },
-                pose: ros2::Pose {
-                    position: ros2::Point {
-                        x: 0.1 * j as f64,
-                        y: 0.0,
-                        z: 0.0,
+            rec.write_pose(
+                7,
+                t,
+                j as u32,
+                &ros2::PoseStamped {
+                    header: ros2::Header {
+                        stamp: ros2::Time::from_ns(t),
+                        frame_id: "world".into(),
                     },
-                    orientation: ros2::Quaternion::default(),
+                    pose: ros2::Pose {
+                        position: ros2::Point {
+                            x: 0.1 * j as f64,
+                            y: 0.0,
+                            z: 0.0,
+                        },
+                        orientation: ros2::Quaternion::default(),
+                    },
                 },
-            })?;
+            )?;
         }
         if k % 160 == 0 {
             rec.write_link_stats(

@@ -1,7 +1,9 @@
 //! microimu recording formats (see `docs/FORMATS.md`): the CSV recording reader and writer.
 //!
 //! Owns: parsing and writing named columns in SI units, unit conversion on import, and the errors
-//! that say where a file is wrong. Must not know: sensors, calibration, filters, MCAP.
+//! that say where a file is wrong; MCAP recordings (durable writer, tolerant reader,
+//! info/doctor/recover) in module `mcap`. Must not know: sensors, calibration, filters, the wire
+//! protocol's meaning.
 //!
 //! A recording is a set of equally long `f64` columns addressed by name. An empty cell is
 //! "no sample" and is `NaN` in memory; a non-finite number written in the file is an error, so

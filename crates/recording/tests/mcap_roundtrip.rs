@@ -123,10 +123,10 @@ fn ros_messages_decode_to_what_was_written() {
         ::mcap::records::Record::Channel(c) => {
             topics.insert(c.id, c.topic.clone());
         }
-        ::mcap::records::Record::Message { header, data } => {
-            if topics[&header.channel_id] == "/imu/7/imu" {
-                imu.push((header.sequence, ros2::decode::<ros2::Imu>(data).unwrap()));
-            }
+        ::mcap::records::Record::Message { header, data }
+            if topics[&header.channel_id] == "/imu/7/imu" =>
+        {
+            imu.push((header.sequence, ros2::decode::<ros2::Imu>(data).unwrap()));
         }
         _ => {}
     })
@@ -147,7 +147,11 @@ fn info_counts_rates_and_metadata() {
     let frames = raw_frames(1601, 3); // exactly 10 s at 160 Hz
     record(&path, &frames);
     let info = mcap::info(&path).unwrap();
-    let by_topic: BTreeMap<_, _> = info.channels.iter().map(|c| (c.topic.as_str(), c)).collect();
+    let by_topic: BTreeMap<_, _> = info
+        .channels
+        .iter()
+        .map(|c| (c.topic.as_str(), c))
+        .collect();
     assert_eq!(by_topic["/usb/raw"].messages, 1601);
     assert!((by_topic["/usb/raw"].rate_hz().unwrap() - 160.0).abs() < 1e-9);
     assert_eq!(by_topic["/imu/7/imu"].messages, 4 * 1601);
@@ -156,10 +160,7 @@ fn info_counts_rates_and_metadata() {
     assert_eq!(by_topic["/link/stats"].messages, 1);
     assert_eq!(info.messages, 1601 + 4 * 1601 + 2 * 101 + 1);
     assert_eq!(info.duration_s(), 10.0);
-    assert_eq!(
-        info.metadata,
-        vec!["session", "device/7", "calibration"]
-    );
+    assert_eq!(info.metadata, vec!["session", "device/7", "calibration"]);
     let imu = by_topic["/imu/7/imu"];
     assert_eq!(
         imu.schema,
@@ -201,7 +202,10 @@ fn a_killed_writer_loses_at_most_the_last_second() {
     let (path, frames) = killed_recording(dir.path(), 12, 5);
     let out = dir.path().join("fixed.mcap");
     let rep = mcap::recover(&path, &out, &RecorderOptions::default()).unwrap();
-    assert!(rep.lossy(), "the open chunk was lost, so recover must say so");
+    assert!(
+        rep.lossy(),
+        "the open chunk was lost, so recover must say so"
+    );
     let back = mcap::read_raw(&out).unwrap();
     assert!(back.scan.issues.is_empty(), "{:?}", back.scan.issues);
     let last = frames.last().unwrap().0;
@@ -215,6 +219,22 @@ fn a_killed_writer_loses_at_most_the_last_second() {
     let rep2 = mcap::doctor(&out, &DoctorOptions::default()).unwrap();
     assert!(!rep2.has_errors(), "{:?}", rep2.issues);
     assert_eq!(back.metadata["session"]["source"], "sim:test");
+}
+
+#[test]
+fn a_writer_killed_right_after_a_flush_is_recovered_whole() {
+    let dir = tmp();
+    let path = dir.path().join("k.mcap");
+    let frames = raw_frames(1000, 13);
+    let mut rec = Recorder::create(&path, &session(), RecorderOptions::default()).unwrap();
+    write_all(&mut rec, &frames);
+    rec.flush().unwrap();
+    std::mem::forget(rec);
+    let out = dir.path().join("fixed.mcap");
+    let rep = mcap::recover(&path, &out, &RecorderOptions::default()).unwrap();
+    assert!(!rep.lossy(), "{:?}", rep.scan.issues);
+    assert!(rep.scan.truncated && !rep.scan.footer);
+    assert_eq!(mcap::read_raw(&out).unwrap().frames, frames);
 }
 
 #[test]
@@ -245,6 +265,10 @@ fn truncation_at_any_offset_keeps_a_prefix_and_never_panics() {
     write_all(&mut rec, &frames);
     rec.finish().unwrap();
     let full = std::fs::read(&path).unwrap();
+    // Footer: opcode, length, summary_start, summary_offset_start, crc; then the magic.
+    let footer_at = full.len() - 8 - 29;
+    let summary_start =
+        u64::from_le_bytes(full[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let mut prev_kept = 0;
     let mut cuts: Vec<usize> = (0..40).map(|_| rng.random_range(0..full.len())).collect();
@@ -267,7 +291,15 @@ fn truncation_at_any_offset_keeps_a_prefix_and_never_panics() {
                 let again = mcap::read_raw(&out).unwrap();
                 assert_eq!(again.frames.len(), n);
                 assert!(again.scan.issues.is_empty(), "{:?}", again.scan.issues);
-                let _ = rep.lossy();
+                if cut >= summary_start {
+                    // Only the summary is cut: every message is there and nothing was lost.
+                    assert_eq!(n, frames.len(), "cut at {cut}");
+                    assert!(
+                        !rep.lossy(),
+                        "cut at {cut} in the summary: {:?}",
+                        rep.scan.issues
+                    );
+                }
             }
             Err(e) => {
                 assert!(cut < 8, "cut at {cut}: {e}");
@@ -313,10 +345,17 @@ fn a_corrupted_chunk_is_reported_and_the_rest_is_recovered() {
     let back = mcap::read_raw(&out).unwrap();
     // One 16 KiB chunk holds well under a second of these messages; most data survives, and
     // what survives is exact.
-    assert!(back.frames.len() > frames.len() * 8 / 10, "{}", back.frames.len());
+    assert!(
+        back.frames.len() > frames.len() * 8 / 10,
+        "{}",
+        back.frames.len()
+    );
     let mut it = frames.iter();
     for f in &back.frames {
-        assert!(it.any(|g| g == f), "recovered a frame that was never written");
+        assert!(
+            it.any(|g| g == f),
+            "recovered a frame that was never written"
+        );
     }
 }
 
@@ -341,7 +380,11 @@ fn garbage_between_chunks_is_skipped_by_resynchronising() {
     std::fs::write(&bad, &damaged).unwrap();
     let back = mcap::read_raw(&bad).unwrap();
     assert!(back.scan.data_lost && back.scan.has_errors());
-    assert!(back.frames.len() > frames.len() / 2 + 100, "{}", back.frames.len());
+    assert!(
+        back.frames.len() > frames.len() / 2 + 100,
+        "{}",
+        back.frames.len()
+    );
     let n_tail = back.frames.iter().filter(|f| f.0 > frames[900].0).count();
     assert_eq!(n_tail, 99, "frames after the damage were not recovered");
 }
@@ -352,11 +395,18 @@ fn not_mcap_and_empty_files_are_clear_errors() {
     let p = dir.path().join("x.mcap");
     std::fs::write(&p, b"t,ax\n0,1\n").unwrap();
     let e = mcap::info(&p).unwrap_err().to_string();
-    assert!(e.contains("not an MCAP file") && e.contains("x.mcap"), "{e}");
+    assert!(
+        e.contains("not an MCAP file") && e.contains("x.mcap"),
+        "{e}"
+    );
     std::fs::write(&p, b"").unwrap();
-    let e = mcap::doctor(&p, &DoctorOptions::default()).unwrap_err().to_string();
+    let e = mcap::doctor(&p, &DoctorOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("empty"), "{e}");
-    let e = mcap::read_raw(&dir.path().join("missing.mcap")).unwrap_err().to_string();
+    let e = mcap::read_raw(&dir.path().join("missing.mcap"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing.mcap"), "{e}");
 }
 
@@ -393,7 +443,10 @@ fn the_flush_timer_bounds_the_open_chunk_to_a_second_of_log_time() {
         }
         assert!(rec.stats().flushes >= 4, "{:?}", rec.stats());
         // maybe_flush on an idle source closes the chunk too.
-        assert!(rec.maybe_flush(frames.last().unwrap().0 + 2_000_000_000).unwrap());
+        assert!(
+            rec.maybe_flush(frames.last().unwrap().0 + 2_000_000_000)
+                .unwrap()
+        );
         std::mem::forget(rec);
     }
     let p = tmp();
@@ -402,4 +455,44 @@ fn the_flush_timer_bounds_the_open_chunk_to_a_second_of_log_time() {
     f.write_all(sink.get_ref()).unwrap();
     let back = mcap::read_raw(&path).unwrap();
     assert_eq!(back.frames, frames, "the idle flush wrote everything");
+}
+
+#[test]
+fn a_damaged_length_field_loses_only_its_chunk() {
+    let dir = tmp();
+    let path = dir.path().join("rec.mcap");
+    let frames = raw_frames(1000, 14);
+    let opts = RecorderOptions {
+        chunk_size: 8 * 1024,
+        ..RecorderOptions::default()
+    };
+    let mut rec = Recorder::create(&path, &session(), opts).unwrap();
+    write_all(&mut rec, &frames);
+    rec.finish().unwrap();
+    let mut chunks = Vec::new();
+    mcap::scan(&path, |_, place| {
+        if let Some(c) = place.chunk
+            && chunks.last() != Some(&c)
+        {
+            chunks.push(c);
+        }
+    })
+    .unwrap();
+    assert!(chunks.len() > 10, "{}", chunks.len());
+    let victim = chunks[chunks.len() / 2] as usize;
+    let mut bytes = std::fs::read(&path).unwrap();
+    assert_eq!(bytes[victim], 0x06, "not a chunk record");
+    bytes[victim + 1..victim + 9].fill(0xFF);
+    let bad = dir.path().join("bad.mcap");
+    std::fs::write(&bad, &bytes).unwrap();
+    let back = mcap::read_raw(&bad).unwrap();
+    assert!(back.scan.data_lost);
+    assert!(back.scan.footer, "the scan must reach the end of the file");
+    // One 8 KiB chunk holds a few dozen raw frames; everything else survives.
+    assert!(
+        back.frames.len() >= frames.len() - 100,
+        "{}",
+        back.frames.len()
+    );
+    assert_eq!(back.frames.last(), frames.last());
 }

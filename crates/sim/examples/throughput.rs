@@ -19,21 +19,34 @@ fn cpu_time_s() -> Option<f64> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let seconds: f64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(600.0);
+    let seconds: f64 = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(600.0);
     let params = UnitParams::draw(&DeviceConfig::default(), 1);
     let mut device = Device::new(&params, 1)?;
-    let cfg = ChannelConfig { loss: 0.01, ber: 1e-5, ..ChannelConfig::default() };
+    let cfg = ChannelConfig {
+        loss: 0.01,
+        ber: 1e-5,
+        ..ChannelConfig::default()
+    };
     let mut channel = Channel::new(cfg, channel_rng(1));
     let sink = std::io::BufWriter::with_capacity(1 << 16, std::io::sink());
-    let clock = ReceiverClock { ppm: 0.0, offset_us: 0.0 };
+    let clock = ReceiverClock {
+        ppm: 0.0,
+        offset_us: 0.0,
+    };
     let mut rx = Receiver::new(sink, clock, -60.0, 10, receiver_rng(1));
     let m = Vector3::new(0.0, 21.0, -43.0);
     let start = Instant::now();
     let cpu0 = cpu_time_s();
-    let stats = sim::run::run(&mut device, &mut channel, &mut rx, seconds, |_, t| Stimulus {
-        t,
-        m_b: m,
-        ..Stimulus::default()
+    let stats = sim::run::run(&mut device, &mut channel, &mut rx, seconds, |_, t| {
+        Stimulus {
+            t,
+            m_b: m,
+            ..Stimulus::default()
+        }
     })?;
     let wall = start.elapsed().as_secs_f64();
     let el = match (cpu0, cpu_time_s()) {

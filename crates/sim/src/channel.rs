@@ -23,7 +23,13 @@ pub struct ChannelConfig {
 
 impl Default for ChannelConfig {
     fn default() -> Self {
-        Self { loss: 0.0, ge_p_good_bad: 0.0, ge_p_bad_good: 0.5, ge_loss_bad: 1.0, ber: 0.0 }
+        Self {
+            loss: 0.0,
+            ge_p_good_bad: 0.0,
+            ge_p_bad_good: 0.5,
+            ge_loss_bad: 1.0,
+            ber: 0.0,
+        }
     }
 }
 
@@ -69,7 +75,13 @@ impl Channel {
     /// A channel in the good state.
     pub fn new(cfg: ChannelConfig, mut rng: ChaCha8Rng) -> Self {
         let gap = Self::draw_gap(cfg.ber, &mut rng);
-        Self { cfg, rng, bad: false, gap, stats: ChannelStats::default() }
+        Self {
+            cfg,
+            rng,
+            bad: false,
+            gap,
+            stats: ChannelStats::default(),
+        }
     }
 
     fn draw_gap(ber: f64, rng: &mut ChaCha8Rng) -> u64 {
@@ -82,7 +94,11 @@ impl Channel {
         // number of clean bits before the next error: geometric(ber)
         let u: f64 = rng.random::<f64>();
         let g = ((1.0 - u).ln() / (1.0 - ber).ln()).floor();
-        if g >= u64::MAX as f64 { u64::MAX } else { g as u64 }
+        if g >= u64::MAX as f64 {
+            u64::MAX
+        } else {
+            g as u64
+        }
     }
 
     /// What was injected so far.
@@ -95,7 +111,11 @@ impl Channel {
         self.stats.sent += 1;
         let c = &self.cfg;
         if c.ge_p_good_bad > 0.0 {
-            let p = if self.bad { c.ge_p_bad_good } else { c.ge_p_good_bad };
+            let p = if self.bad {
+                c.ge_p_bad_good
+            } else {
+                c.ge_p_good_bad
+            };
             if self.rng.random::<f64>() < p {
                 self.bad = !self.bad;
             }
@@ -128,7 +148,9 @@ impl Channel {
             self.stats.corrupted += 1;
             self.stats.bit_errors += u64::from(flipped);
         }
-        Fate::Delivered { bit_errors: flipped }
+        Fate::Delivered {
+            bit_errors: flipped,
+        }
     }
 }
 
@@ -139,7 +161,10 @@ mod tests {
 
     #[test]
     fn bit_error_rate_matches_configuration() {
-        let cfg = ChannelConfig { ber: 1e-3, ..ChannelConfig::default() };
+        let cfg = ChannelConfig {
+            ber: 1e-3,
+            ..ChannelConfig::default()
+        };
         let mut ch = Channel::new(cfg, ChaCha8Rng::seed_from_u64(3));
         let mut total = 0u64;
         for _ in 0..20_000 {
@@ -150,14 +175,22 @@ mod tests {
         let n_bits = 20_000.0 * 56.0 * 8.0;
         let expect = n_bits * 1e-3;
         // binomial: 5 σ
-        assert!((total as f64 - expect).abs() < 5.0 * expect.sqrt(), "{total} vs {expect}");
+        assert!(
+            (total as f64 - expect).abs() < 5.0 * expect.sqrt(),
+            "{total} vs {expect}"
+        );
         assert_eq!(total, ch.stats().bit_errors);
     }
 
     #[test]
     fn gilbert_elliott_loss_rate_and_burst_length() {
         // stationary P(bad) = p_gb / (p_gb + p_bg) = 0.01/0.11; mean burst length 1/p_bg = 10
-        let cfg = ChannelConfig { ge_p_good_bad: 0.01, ge_p_bad_good: 0.1, ge_loss_bad: 1.0, ..Default::default() };
+        let cfg = ChannelConfig {
+            ge_p_good_bad: 0.01,
+            ge_p_bad_good: 0.1,
+            ge_loss_bad: 1.0,
+            ..Default::default()
+        };
         let mut ch = Channel::new(cfg, ChaCha8Rng::seed_from_u64(5));
         let n = 200_000;
         let (mut runs, mut prev) = (0u64, false);

@@ -22,7 +22,11 @@ pub struct CrystalClock {
 impl CrystalClock {
     /// The ACLK crystal with `ppm` error starting at `t0_s`.
     pub fn aclk(ppm: f64, t0_s: f64) -> Self {
-        Self { nominal_hz: f64::from(firmware::schedule::ACLK_HZ), ppm, t0_s }
+        Self {
+            nominal_hz: f64::from(firmware::schedule::ACLK_HZ),
+            ppm,
+            t0_s,
+        }
     }
 
     /// Actual frequency, Hz.

@@ -2,8 +2,8 @@
 //! CC430 ADC, the ACLK crystal and the real firmware, stepped sample by sample.
 
 use firmware::{Config as FwConfig, Firmware, Radio};
-use firmware_proto::radio::{MAX_RADIO_FRAME_LEN, RADIO_CRC_LEN};
 use firmware_proto::RADIO_CRC;
+use firmware_proto::radio::{MAX_RADIO_FRAME_LEN, RADIO_CRC_LEN};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -112,8 +112,8 @@ pub struct UnitParams {
 impl UnitParams {
     /// Draw a unit from `cfg` with `seed`.
     pub fn draw(cfg: &DeviceConfig, seed: u64) -> Self {
-        let gyro_temp_error_c =
-            cfg.gyro_temp_error_sigma_c * Distribution::<f64>::sample(&StandardNormal, &mut rng_for(seed, stream::GYRO_TEMP));
+        let gyro_temp_error_c = cfg.gyro_temp_error_sigma_c
+            * Distribution::<f64>::sample(&StandardNormal, &mut rng_for(seed, stream::GYRO_TEMP));
         Self {
             seed,
             rate_hz: cfg.rate_hz,
@@ -131,7 +131,7 @@ impl UnitParams {
 #[derive(Debug, thiserror::Error)]
 pub enum DeviceError {
     /// Configuration rejected by the firmware.
-    #[error("invalid device configuration: {0:?}")]
+    #[error("invalid device configuration: {}", describe(.0))]
     Config(firmware::ConfigError),
     /// The firmware's initialisation failed against the simulated sensors.
     #[error("firmware initialisation failed: {0}")]
@@ -139,6 +139,19 @@ pub enum DeviceError {
     /// A sample step failed.
     #[error("firmware sample step failed: {0}")]
     Sample(String),
+}
+
+fn describe(e: &firmware::ConfigError) -> String {
+    match e {
+        firmware::ConfigError::BroadcastAddress => {
+            "device.address must be 1..=254 (0 and 255 are broadcast)".into()
+        }
+        firmware::ConfigError::SampleRate(r) => {
+            format!(
+                "rate_hz = {r}: the firmware supports 10..=1000 Hz in multiples of 10 (AUX runs at 10 Hz)"
+            )
+        }
+    }
 }
 
 /// Frames the firmware handed to the radio in one step, with the CRC the CC1101 appends.
@@ -171,7 +184,11 @@ impl Radio for TxQueue {
 
 impl TxQueue {
     fn new() -> Self {
-        Self { frames: [[0; MAX_RADIO_FRAME_LEN]; 4], lens: [0; 4], n: 0 }
+        Self {
+            frames: [[0; MAX_RADIO_FRAME_LEN]; 4],
+            lens: [0; 4],
+            n: 0,
+        }
     }
 
     /// Number of queued frames.
@@ -216,17 +233,28 @@ impl Device {
     /// Build the unit `params` and run the firmware initialisation; sample 0 fires at true
     /// time 0 (initialisation happens before).
     pub fn new(params: &UnitParams, address: u8) -> Result<Self, DeviceError> {
-        let fw_cfg = FwConfig { device_address: address, sample_rate_hz: params.rate_hz };
+        let fw_cfg = FwConfig {
+            device_address: address,
+            sample_rate_hz: params.rate_hz,
+        };
         fw_cfg.validate().map_err(DeviceError::Config)?;
         let dt = 1.0 / f64::from(params.rate_hz);
         let seed = params.seed;
         let accel = Mma8451q::new(params.accel.clone(), dt, rng_for(seed, stream::ACCEL_NOISE));
-        let gyro = Itg3200::new(params.gyro.clone(), dt, params.gyro_temp_error_c, rng_for(seed, stream::GYRO_NOISE));
+        let gyro = Itg3200::new(
+            params.gyro.clone(),
+            dt,
+            params.gyro_temp_error_c,
+            rng_for(seed, stream::GYRO_NOISE),
+        );
         let mag = Hmc6343::new(params.mag.clone(), rng_for(seed, stream::MAG_NOISE));
         let mut bus = SensorBus::new(accel, gyro, mag);
         let mut adc = Cc430TempAdc::new(params.diode.clone(), rng_for(seed, stream::ADC_NOISE));
         // the init sequence runs at t = −1 s so its waits (≈ 0.6 s) end before sample 0
-        bus.set_stimulus(&Stimulus { t: -1.0, ..Stimulus::default() });
+        bus.set_stimulus(&Stimulus {
+            t: -1.0,
+            ..Stimulus::default()
+        });
         let mut delay = CountingDelay::default();
         let firmware = Firmware::init(fw_cfg, &mut bus, &mut delay, &mut adc, 0)
             .map_err(|e| DeviceError::Init(format!("{e:?}")))?;
@@ -245,7 +273,8 @@ impl Device {
     /// True time of the next sample, s.
     pub fn next_sample_time(&self) -> f64 {
         let next = self.firmware.next_sample_tick();
-        self.clock.time_of_tick(self.tick + u64::from(next.wrapping_sub(self.fw_tick)))
+        self.clock
+            .time_of_tick(self.tick + u64::from(next.wrapping_sub(self.fw_tick)))
     }
 
     /// Samples taken so far.

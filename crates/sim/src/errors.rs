@@ -78,7 +78,13 @@ pub struct InertialErrors {
 impl InertialErrors {
     /// A perfect sensor: no bias, unit scale, no misalignment, drift or noise.
     pub fn ideal() -> Self {
-        let quiet = AxisNoise { white_density: 0.0, bias_instability: 0.0, corr_time_s: [1.0, 1.0], poles: 1, random_walk: 0.0 };
+        let quiet = AxisNoise {
+            white_density: 0.0,
+            bias_instability: 0.0,
+            corr_time_s: [1.0, 1.0],
+            poles: 1,
+            random_walk: 0.0,
+        };
         Self {
             bias: [0.0; 3],
             scale: [1.0; 3],
@@ -228,7 +234,11 @@ pub fn default_accel_spread() -> ErrorSpread {
         temp_ref_c: 25.0,
         temp_coeff_sigma: [0.15 * mg / 3.0, 0.0, 0.0],
         g_sensitivity_sigma: 0.0,
-        noise: noise3([0.00150, 0.00110, 0.00205], [0.00017, 0.00014, 0.00011], [5.0, 2000.0]),
+        noise: noise3(
+            [0.00150, 0.00110, 0.00205],
+            [0.00017, 0.00014, 0.00011],
+            [5.0, 2000.0],
+        ),
     }
 }
 
@@ -245,7 +255,11 @@ pub fn default_gyro_spread() -> ErrorSpread {
         // ≈ 1 °/s (1σ) of drift between 5 and 55 °C, cubic as in Fig. 11
         temp_coeff_sigma: [0.02 * dps, 5e-4 * dps, 2e-5 * dps],
         g_sensitivity_sigma: 0.0,
-        noise: noise3([0.00012, 0.00009, 0.00008], [0.00004, 0.00005, 0.00002], [5.0, 2000.0]),
+        noise: noise3(
+            [0.00012, 0.00009, 0.00008],
+            [0.00004, 0.00005, 0.00002],
+            [5.0, 2000.0],
+        ),
     }
 }
 

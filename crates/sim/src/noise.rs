@@ -72,7 +72,10 @@ impl AxisNoise {
     pub fn pole_variance(&self) -> f64 {
         let (t, n) = self.pole_times();
         let tau = self.match_tau();
-        let unit: f64 = t[..n].iter().map(|&tc| gm_allan_variance(1.0, tc, tau)).sum();
+        let unit: f64 = t[..n]
+            .iter()
+            .map(|&tc| gm_allan_variance(1.0, tc, tau))
+            .sum();
         if unit > 0.0 {
             self.bias_instability * self.bias_instability / unit
         } else {
@@ -118,8 +121,8 @@ impl AxisNoiseState {
             rw_step: p.random_walk * dt.sqrt(),
             rw: 0.0,
         };
-        for i in 0..s.poles {
-            let phi = (-dt / t[i]).exp();
+        for (i, &tc) in t.iter().enumerate().take(s.poles) {
+            let phi = (-dt / tc).exp();
             s.phi[i] = phi;
             s.drive[i] = sd * (1.0 - phi * phi).sqrt();
             s.gm[i] = sd * rng.sample::<f64, _>(StandardNormal);
@@ -132,7 +135,8 @@ impl AxisNoiseState {
     pub fn next<R: Rng>(&mut self, rng: &mut R) -> f64 {
         let mut v = self.white_sigma * rng.sample::<f64, _>(StandardNormal);
         for i in 0..self.poles {
-            self.gm[i] = self.phi[i] * self.gm[i] + self.drive[i] * rng.sample::<f64, _>(StandardNormal);
+            self.gm[i] =
+                self.phi[i] * self.gm[i] + self.drive[i] * rng.sample::<f64, _>(StandardNormal);
             v += self.gm[i];
         }
         if self.rw_step > 0.0 {

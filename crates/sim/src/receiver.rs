@@ -108,7 +108,7 @@ impl<W: Write> Receiver<W> {
             self.counts.format_failures += 1;
             return Ok(());
         };
-        if len > MAX_LENGTH_BYTE || len < 3 {
+        if !(3..=MAX_LENGTH_BYTE).contains(&len) {
             // the packet handler rejects lengths beyond PKTLEN; too short for address+header+seq
             self.counts.format_failures += 1;
             return Ok(());

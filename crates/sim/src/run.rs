@@ -84,5 +84,10 @@ pub fn run_with_tap<W: Write, F: FnMut(u64, f64) -> Stimulus, T: FnMut(&[u8], Fa
     }
     receiver.advance_to(duration_s)?;
     receiver.get_mut().flush()?;
-    Ok(RunStats { samples: device.samples(), packets, channel: *channel.stats(), receiver: *receiver.counts() })
+    Ok(RunStats {
+        samples: device.samples(),
+        packets,
+        channel: *channel.stats(),
+        receiver: *receiver.counts(),
+    })
 }

@@ -26,8 +26,14 @@ pub const BUILTIN: [(&str, &str); 6] = [
     ("static", include_str!("../scenarios/static.toml")),
     ("cube", include_str!("../scenarios/cube.toml")),
     ("turntable", include_str!("../scenarios/turntable.toml")),
-    ("mag-rotation", include_str!("../scenarios/mag-rotation.toml")),
-    ("climate-chamber", include_str!("../scenarios/climate-chamber.toml")),
+    (
+        "mag-rotation",
+        include_str!("../scenarios/mag-rotation.toml"),
+    ),
+    (
+        "climate-chamber",
+        include_str!("../scenarios/climate-chamber.toml"),
+    ),
     ("walk", include_str!("../scenarios/walk.toml")),
 ];
 
@@ -51,7 +57,11 @@ pub struct FieldConfig {
 impl Default for FieldConfig {
     fn default() -> Self {
         // central Germany (the paper's lab), WMM-scale values: ≈ 49 µT, 65° dip, 3° E
-        Self { strength_ut: 49.0, dip_deg: 65.0, declination_deg: 3.0 }
+        Self {
+            strength_ut: 49.0,
+            dip_deg: 65.0,
+            declination_deg: 3.0,
+        }
     }
 }
 
@@ -80,7 +90,12 @@ pub struct ReceiverConfig {
 
 impl Default for ReceiverConfig {
     fn default() -> Self {
-        Self { clock_ppm: -10.0, clock_offset_us: 0.0, rssi_dbm: -60.0, lqi: 10 }
+        Self {
+            clock_ppm: -10.0,
+            clock_offset_us: 0.0,
+            rssi_dbm: -60.0,
+            lqi: 10,
+        }
     }
 }
 
@@ -156,11 +171,20 @@ fn defaults_for(name: &str) -> Option<ScenarioFile> {
 
 fn merge(base: &mut Table, over: &Table, prefix: &str, file: &str) -> Result<(), ScenarioError> {
     for (k, v) in over {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match (base.get_mut(k), v) {
             (Some(Value::Table(b)), Value::Table(o)) => merge(b, o, &key, file)?,
             (Some(slot), v) => *slot = v.clone(),
-            (None, _) => return Err(ScenarioError::UnknownKey { file: file.to_owned(), key }),
+            (None, _) => {
+                return Err(ScenarioError::UnknownKey {
+                    file: file.to_owned(),
+                    key,
+                });
+            }
         }
     }
     Ok(())
@@ -169,13 +193,18 @@ fn merge(base: &mut Table, over: &Table, prefix: &str, file: &str) -> Result<(),
 fn parse_value(text: &str) -> Value {
     // a TOML literal if it parses as one (numbers, booleans, arrays, quoted strings), else a bare string
     match format!("v = {text}").parse::<Table>() {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| Value::String(text.to_owned())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| Value::String(text.to_owned())),
         Err(_) => Value::String(text.to_owned()),
     }
 }
 
 fn set_path(base: &mut Table, key: &str, value: Value, file: &str) -> Result<(), ScenarioError> {
-    let unknown = || ScenarioError::UnknownKey { file: file.to_owned(), key: key.to_owned() };
+    let unknown = || ScenarioError::UnknownKey {
+        file: file.to_owned(),
+        key: key.to_owned(),
+    };
     let parts: Vec<&str> = key.split('.').collect();
     let (last, path) = parts.split_last().ok_or_else(unknown)?;
     let mut cur: &mut Value = base.get_mut(parts[0]).ok_or_else(unknown)?;
@@ -203,7 +232,11 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
     match v {
         Value::Table(t) => {
             for (k, v) in t {
-                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&key, v, out);
             }
         }
@@ -219,28 +252,37 @@ fn flatten(prefix: &str, v: &Value, out: &mut Vec<(String, String)>) {
 impl ScenarioFile {
     /// Resolve scenario text (named `file` in messages) with `overrides` (`key=value`).
     pub fn resolve(text: &str, file: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let toml_err = |e: &dyn std::fmt::Display| ScenarioError::Toml { file: file.to_owned(), msg: e.to_string() };
+        let toml_err = |e: &dyn std::fmt::Display| ScenarioError::Toml {
+            file: file.to_owned(),
+            msg: e.to_string(),
+        };
         let user: Table = text.parse().map_err(|e: toml::de::Error| toml_err(&e))?;
         let name = user
             .get("motion")
             .and_then(|m| m.get("scenario"))
             .and_then(Value::as_str)
             .ok_or_else(|| toml_err(&"missing `[motion] scenario = \"<name>\"`"))?;
-        let defaults = defaults_for(name)
-            .ok_or_else(|| toml_err(&format!("unknown motion scenario `{name}` (one of {:?})", ScenarioConfig::NAMES)))?;
+        let defaults = defaults_for(name).ok_or_else(|| {
+            toml_err(&format!(
+                "unknown motion scenario `{name}` (one of {:?})",
+                ScenarioConfig::NAMES
+            ))
+        })?;
         let mut base = Table::try_from(&defaults).map_err(|e| toml_err(&e))?;
         merge(&mut base, &user, "", file)?;
         for o in overrides {
-            let (k, v) = o.split_once('=').ok_or_else(|| ScenarioError::BadOverride(o.clone()))?;
+            let (k, v) = o
+                .split_once('=')
+                .ok_or_else(|| ScenarioError::BadOverride(o.clone()))?;
             let k = k.trim();
             let k = if k == "rate_hz" { "device.rate_hz" } else { k };
             set_path(&mut base, k, parse_value(v.trim()), file)?;
         }
         let mut s: ScenarioFile = base.try_into().map_err(|e: toml::de::Error| toml_err(&e))?;
-        if let ScenarioConfig::Static(c) = &mut s.motion {
-            if s.duration_s > 0.0 {
-                c.duration_s = s.duration_s;
-            }
+        if let ScenarioConfig::Static(c) = &mut s.motion
+            && s.duration_s > 0.0
+        {
+            c.duration_s = s.duration_s;
         }
         Ok(s)
     }
@@ -273,33 +315,64 @@ impl Experiment {
         let motion = file
             .motion
             .build(file.seed)
-            .map_err(|e| ScenarioError::Motion { file: name.to_owned(), msg: e.to_string() })?;
-        let duration_s = if file.duration_s > 0.0 { file.duration_s } else { motion.duration_s() };
+            .map_err(|e| ScenarioError::Motion {
+                file: name.to_owned(),
+                msg: e.to_string(),
+            })?;
+        let duration_s = if file.duration_s > 0.0 {
+            file.duration_s
+        } else {
+            motion.duration_s()
+        };
         let params = UnitParams::draw(&file.device, file.seed);
-        Ok(Self { file, motion, params, duration_s })
+        Ok(Self {
+            file,
+            motion,
+            params,
+            duration_s,
+        })
     }
 
     /// Stimulus of the sensors for a truth sample.
     pub fn stimulus(field_n: &Vector3<f64>, s: &TruthSample) -> Stimulus {
         let q: &UnitQuaternion<f64> = &s.q_nb;
-        Stimulus { t: s.t, f_b: s.f_b, omega_b: s.omega_b, m_b: q.inverse_transform_vector(field_n), temp_c: s.temp_c }
+        Stimulus {
+            t: s.t,
+            f_b: s.f_b,
+            omega_b: s.omega_b,
+            m_b: q.inverse_transform_vector(field_n),
+            temp_c: s.temp_c,
+        }
     }
 
     /// Run the whole experiment, writing the receiver's USB stream to `out`; `on_truth` sees the
     /// ground truth at every sample instant, in order.
-    pub fn run<W: Write>(&self, out: W, mut on_truth: impl FnMut(u64, &TruthSample)) -> Result<(RunStats, W), RunError> {
+    pub fn run<W: Write>(
+        &self,
+        out: W,
+        mut on_truth: impl FnMut(u64, &TruthSample),
+    ) -> Result<(RunStats, W), RunError> {
         let seed = self.file.seed;
         let mut device = Device::new(&self.params, self.file.device.address)?;
         let mut channel = Channel::new(self.file.channel.clone(), channel_rng(seed));
         let r = &self.file.receiver;
-        let clock = ReceiverClock { ppm: r.clock_ppm, offset_us: r.clock_offset_us };
+        let clock = ReceiverClock {
+            ppm: r.clock_ppm,
+            offset_us: r.clock_offset_us,
+        };
         let mut receiver = Receiver::new(out, clock, r.rssi_dbm, r.lqi, receiver_rng(seed));
         let field_n = self.file.field.field_n();
-        let stats = run(&mut device, &mut channel, &mut receiver, self.duration_s, |k, t| {
-            let s = self.motion.sample(t);
-            on_truth(k, &s);
-            Self::stimulus(&field_n, &s)
-        })?;
+        let stats = run(
+            &mut device,
+            &mut channel,
+            &mut receiver,
+            self.duration_s,
+            |k, t| {
+                let s = self.motion.sample(t);
+                on_truth(k, &s);
+                Self::stimulus(&field_n, &s)
+            },
+        )?;
         Ok((stats, receiver.into_inner()))
     }
 }
@@ -321,13 +394,20 @@ mod tests {
     #[test]
     fn overrides_reach_nested_keys_and_typos_are_errors() {
         let text = builtin("static").unwrap();
-        let sets = ["duration_s=12.5", "rate_hz=340", "device.gyro.noise.2.white_density=1e-4", "channel.ber=1e-5"]
-            .map(String::from);
+        let sets = [
+            "duration_s=12.5",
+            "rate_hz=340",
+            "device.gyro.noise.2.white_density=1e-4",
+            "channel.ber=1e-5",
+        ]
+        .map(String::from);
         let f = ScenarioFile::resolve(text, "static", &sets).unwrap();
         assert_eq!(f.device.rate_hz, 340);
         assert_eq!(f.device.gyro.noise[2].white_density, 1e-4);
         assert_eq!(f.channel.ber, 1e-5);
-        let ScenarioConfig::Static(c) = &f.motion else { panic!() };
+        let ScenarioConfig::Static(c) = &f.motion else {
+            panic!()
+        };
         assert_eq!(c.duration_s, 12.5);
         let e = ScenarioFile::resolve(text, "static", &["channel.bre=1".into()]).unwrap_err();
         assert!(e.to_string().contains("channel.bre"), "{e}");
@@ -338,8 +418,17 @@ mod tests {
     fn same_seed_same_bytes_other_seed_other_bytes() {
         let text = builtin("static").unwrap();
         let run = |seed: &str| {
-            let f = ScenarioFile::resolve(text, "static", &["duration_s=2".into(), format!("seed={seed}")]).unwrap();
-            Experiment::new(f, "static").unwrap().run(Vec::new(), |_, _| {}).unwrap().1
+            let f = ScenarioFile::resolve(
+                text,
+                "static",
+                &["duration_s=2".into(), format!("seed={seed}")],
+            )
+            .unwrap();
+            Experiment::new(f, "static")
+                .unwrap()
+                .run(Vec::new(), |_, _| {})
+                .unwrap()
+                .1
         };
         assert_eq!(run("3"), run("3"));
         assert_ne!(run("3"), run("4"));
@@ -347,7 +436,11 @@ mod tests {
 
     #[test]
     fn field_has_configured_strength_and_dip() {
-        let f = FieldConfig { strength_ut: 50.0, dip_deg: 60.0, declination_deg: 0.0 };
+        let f = FieldConfig {
+            strength_ut: 50.0,
+            dip_deg: 60.0,
+            declination_deg: 0.0,
+        };
         let m = f.field_n();
         assert!((m.norm() - 50.0).abs() < 1e-12);
         assert!((m.z / m.norm() + 60f64.to_radians().sin()).abs() < 1e-12);

@@ -15,7 +15,10 @@ fn run(channel: ChannelConfig, seconds: f64) -> (Vec<Vec<u8>>, Vec<u8>, sim::run
     let params = UnitParams::draw(&DeviceConfig::default(), seed);
     let mut device = Device::new(&params, 0x01).unwrap();
     let mut ch = Channel::new(channel, channel_rng(seed));
-    let clock = ReceiverClock { ppm: -15.0, offset_us: 4_294_000_000.0 }; // wraps within the run
+    let clock = ReceiverClock {
+        ppm: -15.0,
+        offset_us: 4_294_000_000.0,
+    }; // wraps within the run
     let mut rx = Receiver::new(Vec::new(), clock, -60.0, 10, receiver_rng(seed));
     let mut intact = Vec::new();
     let mut corrupted_seen = 0usize;
@@ -25,18 +28,33 @@ fn run(channel: ChannelConfig, seconds: f64) -> (Vec<Vec<u8>>, Vec<u8>, sim::run
         m_b: Vector3::new(20.0, 0.0, -40.0),
         ..Stimulus::default()
     };
-    let stats = sim::run::run_with_tap(&mut device, &mut ch, &mut rx, seconds, stim, |sent, fate| match fate {
-        Fate::Delivered { bit_errors: 0 } => intact.push(sent[..sent.len() - RADIO_CRC_LEN].to_vec()),
-        Fate::Delivered { .. } => corrupted_seen += 1,
-        Fate::Lost => {}
-    })
+    let stats = sim::run::run_with_tap(
+        &mut device,
+        &mut ch,
+        &mut rx,
+        seconds,
+        stim,
+        |sent, fate| match fate {
+            Fate::Delivered { bit_errors: 0 } => {
+                intact.push(sent[..sent.len() - RADIO_CRC_LEN].to_vec())
+            }
+            Fate::Delivered { .. } => corrupted_seen += 1,
+            Fate::Lost => {}
+        },
+    )
     .unwrap();
     (intact, rx.into_inner(), stats, corrupted_seen)
 }
 
 #[test]
 fn every_intact_frame_arrives_bit_exact_and_counts_match_the_channel() {
-    let cfg = ChannelConfig { loss: 0.02, ge_p_good_bad: 0.005, ge_p_bad_good: 0.2, ge_loss_bad: 0.9, ber: 2e-4 };
+    let cfg = ChannelConfig {
+        loss: 0.02,
+        ge_p_good_bad: 0.005,
+        ge_p_bad_good: 0.2,
+        ge_loss_bad: 0.9,
+        ber: 2e-4,
+    };
     let seconds = 30.0;
     let (intact, usb, stats, corrupted) = run(cfg, seconds);
     let mut dec = StreamDecoder::new();
@@ -54,10 +72,16 @@ fn every_intact_frame_arrives_bit_exact_and_counts_match_the_channel() {
     }
     assert_eq!(dec.stats().frames_dropped(), 0);
     let c = stats.channel;
-    assert!(c.lost > 50 && c.lost_burst > 10 && c.corrupted > 50, "channel injected too little: {c:?}");
+    assert!(
+        c.lost > 50 && c.lost_burst > 10 && c.corrupted > 50,
+        "channel injected too little: {c:?}"
+    );
     assert_eq!(c.corrupted as usize, corrupted);
     // every rejected packet is one the channel corrupted, and every corrupted one was rejected
-    assert_eq!(stats.receiver.crc_failures + stats.receiver.format_failures, c.corrupted);
+    assert_eq!(
+        stats.receiver.crc_failures + stats.receiver.format_failures,
+        c.corrupted
+    );
     assert_eq!(stats.receiver.forwarded, c.sent - c.lost - c.corrupted);
     assert_eq!(got.len(), intact.len());
     assert!(got == intact, "decoded frames differ from the frames sent");
@@ -84,12 +108,12 @@ fn clean_channel_delivers_every_sample_with_consecutive_counters() {
     let mut next = 0u16;
     let mut n = 0;
     while let Some(r) = dec.feed(&mut input) {
-        if let Ok(UsbFrame::Radio(rx)) = r {
-            if let Payload::Imu(p) = rx.frame.payload() {
-                assert_eq!(p.first_counter, next);
-                next = next.wrapping_add(4);
-                n += 4;
-            }
+        if let Ok(UsbFrame::Radio(rx)) = r
+            && let Payload::Imu(p) = rx.frame.payload()
+        {
+            assert_eq!(p.first_counter, next);
+            next = next.wrapping_add(4);
+            n += 4;
         }
     }
     assert_eq!(n as u64, stats.samples / 4 * 4);

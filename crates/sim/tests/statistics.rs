@@ -21,15 +21,19 @@ fn unit(seed: u64) -> UnitParams {
 
 fn gyro(e: &InertialErrors, seed: u64) -> Itg3200 {
     let mut g = Itg3200::new(e.clone(), 1.0 / FS, 0.0, rng_for(seed, 100));
-    g.write(itg3200::ADDRESS, &[itg3200::PWR_MGM, 0x01]).unwrap();
-    g.write(itg3200::ADDRESS, &[itg3200::DLPF_FS, 0x19]).unwrap();
+    g.write(itg3200::ADDRESS, &[itg3200::PWR_MGM, 0x01])
+        .unwrap();
+    g.write(itg3200::ADDRESS, &[itg3200::DLPF_FS, 0x19])
+        .unwrap();
     g
 }
 
 fn accel(e: &InertialErrors, seed: u64) -> Mma8451q {
     let mut a = Mma8451q::new(e.clone(), 1.0 / FS, rng_for(seed, 101));
-    a.write(mma8451q::ADDRESS, &[mma8451q::XYZ_DATA_CFG, 0x01]).unwrap();
-    a.write(mma8451q::ADDRESS, &[mma8451q::CTRL_REG1, 0x05]).unwrap();
+    a.write(mma8451q::ADDRESS, &[mma8451q::XYZ_DATA_CFG, 0x01])
+        .unwrap();
+    a.write(mma8451q::ADDRESS, &[mma8451q::CTRL_REG1, 0x05])
+        .unwrap();
     a
 }
 
@@ -37,10 +41,21 @@ fn accel(e: &InertialErrors, seed: u64) -> Mma8451q {
 fn gyro_series(g: &mut Itg3200, w: Vector3<f64>, temp_c: f64, n: usize) -> Vec<[f64; 3]> {
     (0..n)
         .map(|k| {
-            g.set_stimulus(&Stimulus { t: k as f64 / FS, omega_b: w, temp_c, ..Stimulus::default() });
+            g.set_stimulus(&Stimulus {
+                t: k as f64 / FS,
+                omega_b: w,
+                temp_c,
+                ..Stimulus::default()
+            });
             let mut b = [0u8; 6];
-            g.write_read(itg3200::ADDRESS, &[itg3200::GYRO_XOUT_H], &mut b).unwrap();
-            ImuSample { accel: [0; 6], gyro: b }.gyro_raw().map(firmware_proto::nominal::gyro_radps)
+            g.write_read(itg3200::ADDRESS, &[itg3200::GYRO_XOUT_H], &mut b)
+                .unwrap();
+            ImuSample {
+                accel: [0; 6],
+                gyro: b,
+            }
+            .gyro_raw()
+            .map(firmware_proto::nominal::gyro_radps)
         })
         .collect()
 }
@@ -48,10 +63,20 @@ fn gyro_series(g: &mut Itg3200, w: Vector3<f64>, temp_c: f64, n: usize) -> Vec<[
 fn accel_series(a: &mut Mma8451q, f: Vector3<f64>, n: usize) -> Vec<[f64; 3]> {
     (0..n)
         .map(|k| {
-            a.set_stimulus(&Stimulus { t: k as f64 / FS, f_b: f, ..Stimulus::default() });
+            a.set_stimulus(&Stimulus {
+                t: k as f64 / FS,
+                f_b: f,
+                ..Stimulus::default()
+            });
             let mut b = [0u8; 6];
-            a.write_read(mma8451q::ADDRESS, &[mma8451q::OUT_X_MSB], &mut b).unwrap();
-            ImuSample { accel: b, gyro: [0; 6] }.accel_raw().map(|r| firmware_proto::nominal::accel_mps2(r, 2048.0))
+            a.write_read(mma8451q::ADDRESS, &[mma8451q::OUT_X_MSB], &mut b)
+                .unwrap();
+            ImuSample {
+                accel: b,
+                gyro: [0; 6],
+            }
+            .accel_raw()
+            .map(|r| firmware_proto::nominal::accel_mps2(r, 2048.0))
         })
         .collect()
 }
@@ -75,7 +100,10 @@ fn check_density(x: &[[f64; 3]], e: &InertialErrors, lsb: f64, what: &str) {
     for i in 0..3 {
         let want = e.noise[i].white_density;
         let got = density_from_differences(x, i, lsb);
-        assert!((got / want - 1.0).abs() < tol, "{what} axis {i}: density {got:e} vs configured {want:e} (tol {tol})");
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{what} axis {i}: density {got:e} vs configured {want:e} (tol {tol})"
+        );
     }
 }
 
@@ -114,7 +142,12 @@ fn gyro_bias_and_temperature_drift_are_the_drawn_ones() {
         let want = u.gyro.s_matrix() * u.gyro.offset(temp);
         for i in 0..3 {
             let tol = 5.0 * mean_se(&u.gyro, i, n) + 1e-4 * want[i].abs();
-            assert!((mean(&x, i) - want[i]).abs() < tol, "T {temp} axis {i}: {} vs {}", mean(&x, i), want[i]);
+            assert!(
+                (mean(&x, i) - want[i]).abs() < tol,
+                "T {temp} axis {i}: {} vs {}",
+                mean(&x, i),
+                want[i]
+            );
         }
     }
     // the drift is real: a 25 K step moves the offset by the cubic
@@ -135,7 +168,11 @@ fn gyro_scale_factors_and_misalignment_are_the_drawn_ones() {
         for out in 0..3 {
             let got = (mean(&p, out) - mean(&m, out)) / (2.0 * w);
             let tol = 5.0 * 2f64.sqrt() * mean_se(&u.gyro, out, n) / (2.0 * w);
-            assert!((got - s[(out, axis)]).abs() < tol, "S[{out},{axis}] {got} vs {}", s[(out, axis)]);
+            assert!(
+                (got - s[(out, axis)]).abs() < tol,
+                "S[{out},{axis}] {got} vs {}",
+                s[(out, axis)]
+            );
         }
         assert!((s[(axis, axis)] - u.gyro.scale[axis]).abs() < 1e-12);
     }
@@ -153,8 +190,15 @@ fn accel_bias_and_scale_are_the_drawn_ones() {
         let sb = s * Vector3::from(u.accel.bias);
         let se = 5.0 * 2f64.sqrt() * mean_se(&u.accel, axis, n);
         let got_scale = (mean(&p, axis) - mean(&m, axis)) / (2.0 * G0);
-        assert!((got_scale - u.accel.scale[axis]).abs() < se / (2.0 * G0), "scale {axis}: {got_scale}");
+        assert!(
+            (got_scale - u.accel.scale[axis]).abs() < se / (2.0 * G0),
+            "scale {axis}: {got_scale}"
+        );
         let got_bias = (mean(&p, axis) + mean(&m, axis)) / 2.0;
-        assert!((got_bias - sb[axis]).abs() < se / 2.0, "bias {axis}: {got_bias} vs {}", sb[axis]);
+        assert!(
+            (got_bias - sb[axis]).abs() < se / 2.0,
+            "bias {axis}: {got_bias} vs {}",
+            sb[axis]
+        );
     }
 }

@@ -5,14 +5,18 @@
 //! one f64 per sample, and turned into phase in place, so memory is 8 bytes × samples × columns
 //! whatever the file size. Gaps — a time step longer than 1.5 nominal sample intervals, or an
 //! empty cell in a selected column — are refused by default with the line where they occur;
-//! `--gaps longest` analyses the longest gap-free stretch instead.
+//! `--gaps interpolate` fills short gaps (up to `--max-fill` missing samples, e.g. packets lost on
+//! the radio link) by linear interpolation between the neighbouring samples of each column — this
+//! smooths only the filled samples, which biases ADEV at τ ≈ τ₀ by about the lost fraction and
+//! leaves longer τ unaffected — and refuses longer ones; `--gaps longest` analyses the longest
+//! gap-free stretch instead.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use allan::analysis::{NoiseModel, Options, analyse};
-use allan::{Curve, Deviation, NoiseParams, Phase, RateCollector, TauGrid, edf, params};
+use allan::{Curve, Deviation, NoiseParams, RateCollector, TauGrid, edf, params};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
@@ -42,10 +46,14 @@ pub struct Args {
     /// Two-sided confidence level of the `lo`/`hi` bounds.
     #[arg(long, default_value_t = edf::ONE_SIGMA)]
     confidence: f64,
-    /// What to do with gaps in `t` or empty cells: `refuse` (error) or `longest` (analyse the
-    /// longest gap-free stretch).
-    #[arg(long, default_value = "refuse", value_parser = ["refuse", "longest"])]
+    /// What to do with gaps in `t` or empty cells: `refuse` (error), `interpolate` (fill gaps of
+    /// up to --max-fill samples linearly, refuse longer ones) or `longest` (analyse the longest
+    /// gap-free stretch).
+    #[arg(long, default_value = "refuse", value_parser = ["refuse", "interpolate", "longest"])]
     gaps: String,
+    /// Longest gap (missing samples) that `--gaps interpolate` fills.
+    #[arg(long, default_value_t = 16)]
+    max_fill: usize,
     /// Output table `column,tau,m,n,deviation,lo,hi`.
     #[arg(short, long)]
     out: PathBuf,
@@ -89,13 +97,20 @@ struct Loaded {
 
 fn pick_columns(requested: &Option<Vec<String>>, available: &[String]) -> Result<Vec<String>> {
     if let Some(c) = requested {
-        let c: Vec<String> = c.iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+        let c: Vec<String> = c
+            .iter()
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect();
         if c.is_empty() {
             bail!("--columns is empty");
         }
         for name in &c {
             if !available.iter().any(|a| a == name) {
-                bail!("column {name:?} is not in the file (columns: {})", available.join(","));
+                bail!(
+                    "column {name:?} is not in the file (columns: {})",
+                    available.join(",")
+                );
             }
         }
         return Ok(c);
@@ -149,11 +164,13 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
     let (mut rate_hz, mut rate_source) = match (a.rate, meta_rate) {
         (Some(r), _) => (Some(positive_rate(r, "--rate")?), "--rate".to_string()),
         (None, Some(m)) => {
-            let r: f64 = m
-                .trim()
-                .parse()
-                .with_context(|| format!("{}: metadata rate_hz={m:?} is not a number", path.display()))?;
-            (Some(positive_rate(r, "metadata rate_hz")?), "metadata rate_hz".to_string())
+            let r: f64 = m.trim().parse().with_context(|| {
+                format!("{}: metadata rate_hz={m:?} is not a number", path.display())
+            })?;
+            (
+                Some(positive_rate(r, "metadata rate_hz")?),
+                "metadata rate_hz".to_string(),
+            )
         }
         (None, None) => (None, String::new()),
     };
@@ -161,7 +178,10 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
     let mut pending: Vec<Vec<f64>> = Vec::new();
     if rate_hz.is_none() {
         if !has_t {
-            bail!("{}: no `t` column and no rate_hz metadata: give --rate", path.display());
+            bail!(
+                "{}: no `t` column and no rate_hz metadata: give --rate",
+                path.display()
+            );
         }
         while pending.len() < RATE_PROBE_ROWS && stream.next_row(&mut row)? {
             pending.push(row.clone());
@@ -172,7 +192,10 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
             .filter(|d| d.is_finite() && *d > 0.0)
             .collect();
         if dt.is_empty() {
-            bail!("{}: cannot infer the sample rate from `t`: give --rate", path.display());
+            bail!(
+                "{}: cannot infer the sample rate from `t`: give --rate",
+                path.display()
+            );
         }
         let mid = dt.len() / 2;
         let (_, med, _) = dt.select_nth_unstable_by(mid, f64::total_cmp);
@@ -200,14 +223,66 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
     let mut gaps = Vec::new();
     let mut last_t: Option<f64> = None;
     let mut index: u64 = 0;
+    let interpolate = a.gaps == "interpolate";
+    let mut last_valid: Vec<Option<f64>> = vec![None; ncol];
+    let mut missing: Vec<usize> = vec![0; ncol];
+    let mut filled: u64 = 0;
     let mut handle = |r: &[f64]| -> Result<()> {
         index += 1;
-        if index % 65_536 == 0 {
+        if index.is_multiple_of(65_536) {
             spinner.set_position(index);
+        }
+        if interpolate {
+            if has_t {
+                let t = r[ncol];
+                if let Some(prev) = last_t
+                    && t - prev > 1.5 * dt_nominal
+                {
+                    let k = ((t - prev) / dt_nominal).round() as usize - 1;
+                    missing.iter_mut().for_each(|m| *m += k);
+                }
+                if t.is_finite() {
+                    last_t = Some(t);
+                }
+            }
+            for c in 0..ncol {
+                let v = r[c];
+                if !v.is_finite() {
+                    missing[c] += 1;
+                    continue;
+                }
+                if missing[c] > 0 {
+                    if missing[c] > a.max_fill {
+                        bail!(
+                            "{}: gap of {} samples in column {} before data row {index}, longer \
+                             than --max-fill {}; raise it, or use --gaps longest",
+                            path.display(),
+                            missing[c],
+                            columns[c],
+                            a.max_fill
+                        );
+                    }
+                    // Leading missing samples have no left neighbour: they are dropped.
+                    if let Some(lv) = last_valid[c] {
+                        let k = missing[c];
+                        for j in 1..=k {
+                            current[c].push(lv + (v - lv) * j as f64 / (k + 1) as f64);
+                        }
+                        filled += k as u64;
+                    }
+                    missing[c] = 0;
+                }
+                current[c].push(v);
+                last_valid[c] = Some(v);
+            }
+            return Ok(());
         }
         let mut gap: Option<String> = None;
         if let Some(c) = r[..ncol].iter().position(|v| !v.is_finite()) {
-            gap = Some(format!("data row {index}: column {} is empty or not finite", columns[c]));
+            gap = Some(format!(
+                "data row {index}: column {} is empty or not finite",
+                columns[c]
+            ));
         }
         if has_t {
             let t = r[ncol];
@@ -243,7 +318,9 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
             let fresh = (0..ncol).map(|_| RateCollector::default()).collect();
             best = Some((current_start, std::mem::replace(&mut current, fresh)));
         } else {
-            current.iter_mut().for_each(|c| *c = RateCollector::default());
+            current
+                .iter_mut()
+                .for_each(|c| *c = RateCollector::default());
         }
         // A row with an empty cell is dropped; a row after a time jump starts the new stretch.
         if r[..ncol].iter().all(|v| v.is_finite()) {
@@ -262,6 +339,11 @@ fn load_csv(path: &Path, a: &Args, quiet: bool) -> Result<Loaded> {
     drop(pending);
     while stream.next_row(&mut row)? {
         handle(&row)?;
+    }
+    if filled > 0 {
+        gaps.push(format!(
+            "{filled} missing samples filled by linear interpolation"
+        ));
     }
     spinner.finish_and_clear();
     let (first_row, data) = match best {
@@ -285,15 +367,22 @@ fn load_other(path: &Path, a: &Args) -> Result<Loaded> {
     let columns = pick_columns(&a.columns, rec.names())?;
     let rate_hz = match a.rate {
         Some(r) => positive_rate(r, "--rate")?,
-        None => rec
-            .rate_hz()
-            .with_context(|| format!("{}: no rate_hz metadata and no `t`: give --rate", path.display()))?,
+        None => rec.rate_hz().with_context(|| {
+            format!(
+                "{}: no rate_hz metadata and no `t`: give --rate",
+                path.display()
+            )
+        })?,
     };
     let mut data = Vec::new();
     for c in &columns {
         let v = rec.require(c)?;
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            bail!("{}: column {c} has a gap (empty cell) at data row {}", path.display(), i + 1);
+            bail!(
+                "{}: column {c} has a gap (empty cell) at data row {}",
+                path.display(),
+                i + 1
+            );
         }
         let mut col = RateCollector::with_capacity(v.len() + 1);
         v.iter().for_each(|&x| col.push(x));
@@ -322,8 +411,6 @@ struct ColumnResult {
 struct ColumnSummary<'a> {
     column: &'a str,
     unit: &'static str,
-    /// Paper's "noise": ADEV at τ = 1 s (u/√Hz).
-    noise_density_adev_1s: Option<f64>,
     #[serde(flatten)]
     params: Option<&'a NoiseParams>,
 }
@@ -361,12 +448,23 @@ pub fn run(a: Args) -> Result<ExitCode> {
         .extension()
         .and_then(|e| e.to_str())
         .is_none_or(|e| !e.eq_ignore_ascii_case("mcap"));
-    let loaded = if is_csv { load_csv(&a.input, &a, a.quiet)? } else { load_other(&a.input, &a)? };
+    let loaded = if is_csv {
+        load_csv(&a.input, &a, a.quiet)?
+    } else {
+        load_other(&a.input, &a)?
+    };
     let samples = loaded.data.first().map_or(0, RateCollector::len);
     if samples < 8 {
-        bail!("{}: only {samples} usable samples; need at least 8", a.input.display());
+        bail!(
+            "{}: only {samples} usable samples; need at least 8",
+            a.input.display()
+        );
     }
-    if !loaded.gaps.is_empty() {
+    if a.gaps == "interpolate" {
+        for g in &loaded.gaps {
+            eprintln!("note: {g}");
+        }
+    } else if !loaded.gaps.is_empty() {
         eprintln!(
             "warning: {} gap(s); analysing the longest gap-free stretch: {samples} samples from data row {} (first gap: {})",
             loaded.gaps.len(),
@@ -380,7 +478,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         confidence: a.confidence,
         noise: NoiseModel::Identify,
     };
-    let oadev_opts = Options { deviation: Deviation::Oadev, ..opts };
+    let oadev_opts = Options {
+        deviation: Deviation::Oadev,
+        ..opts
+    };
     let bar = if a.quiet {
         ProgressBar::hidden()
     } else {
@@ -397,7 +498,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     for (ci, (name, data)) in loaded.columns.iter().zip(loaded.data).enumerate() {
         bar.set_message(name.clone());
         let phase = data.finish(tau0)?;
-        let mut report = |pass: usize| {
+        let report = |pass: usize| {
             let bar = &bar;
             move |done: u64, total: u64| {
                 let frac = (ci * passes + pass) as f64 + done as f64 / total.max(1) as f64;
@@ -411,7 +512,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
             analyse(&phase, &grid, &oadev_opts, &mut report(1))
         };
         let params = params::extract(&oadev);
-        results.push(ColumnResult { name: name.clone(), table, oadev, params });
+        results.push(ColumnResult {
+            name: name.clone(),
+            table,
+            oadev,
+            params,
+        });
         drop(phase);
     }
     bar.finish_and_clear();
@@ -435,7 +541,6 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 .map(|r| ColumnSummary {
                     column: &r.name,
                     unit: unit_of(&r.name),
-                    noise_density_adev_1s: r.params.as_ref().and_then(|p| p.adev_1s),
                     params: r.params.as_ref(),
                 })
                 .collect(),
@@ -444,7 +549,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
     }
     if let Some(path) = &a.plot {
-        let fig = AllanFigure { title: a.title.clone(), results: &results };
+        let fig = AllanFigure {
+            title: a.title.clone(),
+            results: &results,
+        };
         save(&fig, path, (1100, 800))?;
     }
     print_table_iv(&results);
@@ -452,7 +560,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
 }
 
 fn write_table(path: &Path, results: &[ColumnResult]) -> Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(file);
     writeln!(w, "column,tau,m,n,deviation,lo,hi")?;
     for r in results {
@@ -470,22 +579,34 @@ fn write_table(path: &Path, results: &[ColumnResult]) -> Result<()> {
             )?;
         }
     }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 fn print_table_iv(results: &[ColumnResult]) {
     eprintln!(
-        "{:<8} {:>13} {:>13} {:>13} {:>9} {:>13} {:>13}",
-        "column", "ADEV(1s)", "N (-1/2)", "min ADEV", "tau_min", "B=min/0.664", "K (+1/2)"
+        "{:<8} {:>13} {:>13} {:>13} {:>9} {:>13} {:>9} {:>13} {:>13}",
+        "column",
+        "ADEV(1s)",
+        "N (-1/2)",
+        "floor",
+        "tau_floor",
+        "min ADEV",
+        "tau_min",
+        "B=min/0.664",
+        "K (+1/2)"
     );
     for r in results {
         let Some(p) = &r.params else { continue };
         eprintln!(
-            "{:<8} {:>13} {:>13} {:>13.4e} {:>9.3} {:>13.4e} {:>13}",
+            "{:<8} {:>13} {:>13} {:>13} {:>9} {:>13.4e} {:>9.3} {:>13.4e} {:>13}",
             r.name,
             fmt_opt(p.adev_1s),
             fmt_opt(p.white.map(|l| l.value)),
+            fmt_opt(p.floor.map(|l| l.value)),
+            p.floor
+                .map_or(String::new(), |l| format!("{:.3}", l.tau_point)),
             p.min_dev,
             p.tau_min,
             p.bias_instability,
@@ -550,10 +671,18 @@ impl Figure for AllanFigure<'_> {
                 .points
                 .iter()
                 .filter_map(|p| p.hi.map(|h| (p.tau, h)))
-                .chain(r.oadev.points.iter().rev().filter_map(|p| p.lo.map(|l| (p.tau, l))))
+                .chain(
+                    r.oadev
+                        .points
+                        .iter()
+                        .rev()
+                        .filter_map(|p| p.lo.map(|l| (p.tau, l))),
+                )
                 .collect();
             if band.len() > 2 {
-                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.18)))).map_err(de)?;
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, c.mix(0.18))))
+                    .map_err(de)?;
             }
             chart
                 .draw_series(LineSeries::new(
@@ -562,23 +691,34 @@ impl Figure for AllanFigure<'_> {
                 ))
                 .map_err(de)?
                 .label(r.name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
             let Some(p) = &r.params else { continue };
             let dashed = c.mix(0.8).stroke_width(1);
             // −½ line through its touching point, read at τ = 1 s.
             if let Some(w) = p.white {
                 let f = |t: f64| w.value / t.sqrt();
-                let ts = [t0, t1.min(p.tau_min * 10.0)];
+                let knee = p.floor.map_or(p.tau_min, |f| f.tau_point.min(p.tau_min));
+                let ts = [t0, t1.min(knee * 3.0)];
                 chart
-                    .draw_series(DashedLineSeries::new(ts.iter().map(|&t| (t, f(t))), 6, 4, dashed))
+                    .draw_series(DashedLineSeries::new(
+                        ts.iter().map(|&t| (t, f(t))),
+                        6,
+                        4,
+                        dashed,
+                    ))
                     .map_err(de)?;
                 chart
                     .draw_series(std::iter::once(Circle::new((1.0, w.value), 5, c.filled())))
                     .map_err(de)?;
                 chart
                     .draw_series(std::iter::once(Text::new(
-                        format!("N={:.2e}", w.value),
-                        (1.0, w.value),
+                        format!("{} N={:.2e}", r.name, w.value),
+                        (
+                            1.15 * 3f64.powi(i as i32),
+                            w.value * 1.15 / 3f64.powi(i as i32).sqrt(),
+                        ),
                         ("sans-serif", 14).into_font().color(&c),
                     )))
                     .map_err(de)?;
@@ -588,7 +728,12 @@ impl Figure for AllanFigure<'_> {
                 let f = |t: f64| k.value * (t / 3.0).sqrt();
                 let ts = [(p.tau_min / 10.0).max(t0), t1];
                 chart
-                    .draw_series(DashedLineSeries::new(ts.iter().map(|&t| (t, f(t))), 6, 4, dashed))
+                    .draw_series(DashedLineSeries::new(
+                        ts.iter().map(|&t| (t, f(t))),
+                        6,
+                        4,
+                        dashed,
+                    ))
                     .map_err(de)?;
                 if (t0..t1).contains(&3.0) && (d0..d1).contains(&k.value) {
                     chart
@@ -596,21 +741,44 @@ impl Figure for AllanFigure<'_> {
                         .map_err(de)?;
                     chart
                         .draw_series(std::iter::once(Text::new(
-                            format!("K={:.2e}", k.value),
-                            (3.0, k.value),
+                            format!("{} K={:.2e}", r.name, k.value),
+                            (3.3, k.value / 1.3f64.powi(i as i32 + 1)),
                             ("sans-serif", 14).into_font().color(&c),
                         )))
                         .map_err(de)?;
                 }
             }
+            // The flat region (first local minimum), when it is not the global minimum.
+            if let Some(f) = p.floor
+                && (f.tau_point - p.tau_min).abs() > 1e-9
+            {
+                chart
+                    .draw_series(std::iter::once(Cross::new(
+                        (f.tau_point, f.value),
+                        7,
+                        c.stroke_width(2),
+                    )))
+                    .map_err(de)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!("{} floor={:.2e} @ {:.0} s", r.name, f.value, f.tau_point),
+                        (f.tau_point / 12.0, f.value * 1.3f64.powi(i as i32 + 1)),
+                        ("sans-serif", 14).into_font().color(&c),
+                    )))
+                    .map_err(de)?;
+            }
             // The minimum (drift) and B = min/0.664.
             chart
-                .draw_series(std::iter::once(TriangleMarker::new((p.tau_min, p.min_dev), 7, c.filled())))
+                .draw_series(std::iter::once(TriangleMarker::new(
+                    (p.tau_min, p.min_dev),
+                    7,
+                    c.filled(),
+                )))
                 .map_err(de)?;
             chart
                 .draw_series(std::iter::once(Text::new(
-                    format!("min={:.2e} @{:.0}s", p.min_dev, p.tau_min),
-                    (p.tau_min, p.min_dev / 1.25),
+                    format!("{} min={:.2e} @ {:.0} s", r.name, p.min_dev, p.tau_min),
+                    (p.tau_min / 12.0, p.min_dev / 1.3f64.powi(i as i32 + 1)),
                     ("sans-serif", 14).into_font().color(&c),
                 )))
                 .map_err(de)?;
@@ -624,5 +792,205 @@ impl Figure for AllanFigure<'_> {
             .draw()
             .map_err(de)?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn args(extra: &[&str]) -> Args {
+        let mut v = vec!["allan"];
+        v.extend_from_slice(extra);
+        Cli::try_parse_from(v).unwrap().args
+    }
+
+    /// White rate noise from a small LCG, written as a CSV with optional missing rows.
+    fn write_csv(dir: &Path, name: &str, n: usize, skip: &[usize], meta: bool) -> PathBuf {
+        let path = dir.join(name);
+        let mut s = String::new();
+        if meta {
+            s.push_str("# rate_hz=100\n");
+        }
+        s.push_str("t,gx,gy\n");
+        let mut state: u64 = 12345;
+        for i in 0..n {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            if skip.contains(&i) {
+                continue;
+            }
+            s.push_str(&format!("{},{},{}\n", i as f64 * 0.01, 1e-3 * u, 2e-3 * u));
+        }
+        std::fs::write(&path, s).unwrap();
+        path
+    }
+
+    #[test]
+    fn writes_table_summary_and_plot() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = write_csv(dir.path(), "a.csv", 5000, &[], false);
+        let out = dir.path().join("t.csv");
+        let summary = dir.path().join("s.json");
+        let plot = dir.path().join("p.svg");
+        let a = args(&[
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--summary",
+            summary.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+            "--taus",
+            "octave",
+            "--quiet",
+        ]);
+        run(a).unwrap();
+        let table = std::fs::read_to_string(&out).unwrap();
+        let mut lines = table.lines();
+        assert_eq!(lines.next(), Some("column,tau,m,n,deviation,lo,hi"));
+        let first: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(first[0], "gx");
+        assert_eq!(first[2], "1");
+        assert_eq!(first[3], "4999");
+        // Rate from the median Δt (no metadata): τ = 0.01 s at m = 1; m = 100 (τ = 1 s) present.
+        assert!((first[1].parse::<f64>().unwrap() - 0.01).abs() < 1e-12);
+        assert!(
+            table
+                .lines()
+                .any(|l| l.starts_with("gy,1.000000000e0,100,"))
+        );
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+        assert_eq!(s["columns"][0]["column"], "gx");
+        assert_eq!(s["columns"][0]["unit"], "rad/s");
+        assert!(s["columns"][1]["adev_1s"].as_f64().unwrap() > 0.0);
+        assert!(std::fs::metadata(&plot).unwrap().len() > 1000);
+    }
+
+    #[test]
+    fn gaps_are_refused_with_the_row_or_filled() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = write_csv(dir.path(), "g.csv", 3000, &[1000, 1001], true);
+        let out = dir.path().join("t.csv");
+        let a = args(&[
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let e = format!("{:#}", run(a).unwrap_err());
+        assert!(e.contains("gap") && e.contains("data row 1001"), "{e}");
+        let a = args(&[
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--gaps",
+            "interpolate",
+        ]);
+        run(a).unwrap();
+        let table = std::fs::read_to_string(&out).unwrap();
+        // 2998 rows + 2 filled samples = 3000 samples → 2999 terms at m = 1.
+        assert!(
+            table.lines().nth(1).unwrap().contains(",1,2999,"),
+            "{table}"
+        );
+        let a = args(&[
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--gaps",
+            "interpolate",
+            "--max-fill",
+            "1",
+        ]);
+        assert!(format!("{:#}", run(a).unwrap_err()).contains("--max-fill"));
+        let a = args(&[
+            input.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--gaps",
+            "longest",
+        ]);
+        run(a).unwrap();
+        let table = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            table.lines().nth(1).unwrap().contains(",1,1997,"),
+            "{table}"
+        );
+    }
+
+    #[test]
+    fn single_column_frequency_record_and_bad_arguments() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("y.csv");
+        let mut s = String::from("y\n");
+        for i in 0..1000 {
+            s.push_str(&format!("{}\n", ((i * 7919) % 1000) as f64 * 1e-9));
+        }
+        std::fs::write(&path, s).unwrap();
+        let out = dir.path().join("t.csv");
+        let a = args(&[
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(format!("{:#}", run(a).unwrap_err()).contains("--rate"));
+        let a = args(&[
+            path.to_str().unwrap(),
+            "--rate",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        run(a).unwrap();
+        assert!(
+            std::fs::read_to_string(&out)
+                .unwrap()
+                .lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("y,1.0")
+        );
+        let a = args(&[
+            path.to_str().unwrap(),
+            "--rate=-1",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert!(run(a).is_err());
+        let a = args(&[
+            path.to_str().unwrap(),
+            "--rate",
+            "1",
+            "--taus",
+            "1,zz",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(format!("{:#}", run(a).unwrap_err()).contains("zz"));
+        let a = args(&[
+            path.to_str().unwrap(),
+            "--columns",
+            "gx",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(format!("{:#}", run(a).unwrap_err()).contains("not in the file"));
     }
 }

@@ -100,3 +100,99 @@ fn list(a: &[u8]) -> String {
     }
     a.iter().map(u8::to_string).collect::<Vec<_>>().join(", ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use firmware_proto::payload::{ImuPayload, ImuSample, Payload};
+    use firmware_proto::{RadioFrame, RadioPacket, RadioReception, UsbFrame};
+    use recording::mcap::{Recorder, RecorderOptions, SessionInfo};
+
+    /// A USB byte stream of two interleaved devices, 400 IMU packets each.
+    fn two_device_stream() -> Vec<u8> {
+        let mut out = Vec::new();
+        for k in 0..400u64 {
+            for address in [3u8, 9] {
+                let mut imu = ImuPayload {
+                    first_counter: (4 * k) as u16,
+                    ..ImuPayload::default()
+                };
+                for (j, s) in imu.samples.iter_mut().enumerate() {
+                    let i = (4 * k + j as u64) as i16;
+                    let a = [i % 1000, -(i % 500), 2048 + i16::from(address)];
+                    *s = ImuSample::from_raw(a, [i % 3000, 7, -7]);
+                }
+                let packet = RadioPacket {
+                    address,
+                    sequence: (k % 256) as u8,
+                    payload: Payload::Imu(imu),
+                };
+                let mut frame = [0u8; 64];
+                let n = packet.encode_without_crc(&mut frame).unwrap();
+                let rx = RadioReception {
+                    timestamp_us: (1_000_000 + k * 6250) as u32,
+                    rssi_raw: -40,
+                    lqi_status: 0x80 | 20,
+                    frame: RadioFrame::parse(&frame[..n]).unwrap(),
+                };
+                let mut wire = [0u8; 96];
+                let m = UsbFrame::Radio(rx).encode(&mut wire).unwrap();
+                out.extend_from_slice(&wire[..m]);
+            }
+        }
+        out
+    }
+
+    fn record(path: &Path, bytes: &[u8]) {
+        let session = SessionInfo::now("test", "test");
+        let mut rec = Recorder::create(path, &session, RecorderOptions::default()).unwrap();
+        // Odd read sizes: frames split across USB reads, as from a serial port.
+        for (k, piece) in bytes.chunks(37).enumerate() {
+            rec.write_raw(1_700_000_000_000_000_000 + k as u64 * 1_000_000, piece)
+                .unwrap();
+        }
+        rec.finish().unwrap();
+    }
+
+    #[test]
+    fn export_decodes_the_raw_channel_like_the_live_path() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("two.mcap");
+        let bytes = two_device_stream();
+        record(&path, &bytes);
+        for addr in [3u8, 9] {
+            let got = load(&path, Some(addr)).unwrap();
+            let (want, _) = pipeline::decode_to_recording(&bytes, Some(addr));
+            assert_eq!(got.len(), 1600);
+            assert_eq!(got.len(), want.len());
+            for name in ["t", "ax", "ay", "az", "gx", "gy", "gz"] {
+                assert_eq!(
+                    got.column(name),
+                    want.column(name),
+                    "{name} of device {addr}"
+                );
+            }
+            assert_eq!(got.meta("device"), Some(addr.to_string().as_str()));
+        }
+        let e = load(&path, None).unwrap_err().to_string();
+        assert!(e.contains("several devices") && e.contains("3, 9"), "{e}");
+        let e = load(&path, Some(5)).unwrap_err().to_string();
+        assert!(e.contains("device 5 is not in this recording"), "{e}");
+    }
+
+    #[test]
+    fn export_of_a_cut_recording_keeps_the_readable_prefix() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("two.mcap");
+        let bytes = two_device_stream();
+        record(&path, &bytes);
+        let full = std::fs::read(&path).unwrap();
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &full[..full.len() * 2 / 3]).unwrap();
+        let got = load(&cut, Some(3)).unwrap();
+        assert!(got.len() > 100 && got.len() < 1600, "{}", got.len());
+        let (want, _) = pipeline::decode_to_recording(&bytes, Some(3));
+        let n = got.len();
+        assert_eq!(got.column("gx").unwrap(), &want.column("gx").unwrap()[..n]);
+    }
+}

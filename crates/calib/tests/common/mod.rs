@@ -58,14 +58,25 @@ pub fn offset(rng: &mut ChaCha8Rng, size: f64) -> Vector3<f64> {
 
 pub fn noisy(rng: &mut ChaCha8Rng, v: Vector3<f64>, sigma: f64) -> [f64; 3] {
     let n = Normal::new(0.0, sigma).unwrap();
-    [v.x + n.sample(rng), v.y + n.sample(rng), v.z + n.sample(rng)]
+    [
+        v.x + n.sample(rng),
+        v.y + n.sample(rng),
+        v.z + n.sample(rng),
+    ]
 }
 
 /// Minimal CSV reader for the test data (comment lines `#`, a header, numeric cells).
 pub fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty());
-    let header: Vec<String> = lines.next().unwrap().split(',').map(|s| s.trim().to_string()).collect();
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty());
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
     let mut cols = vec![Vec::new(); header.len()];
     for l in lines {
         for (i, c) in l.split(',').enumerate() {
@@ -80,7 +91,11 @@ pub fn col<'a>(h: &[String], c: &'a [Vec<f64>], name: &str) -> &'a [f64] {
 }
 
 pub fn triples(h: &[String], c: &[Vec<f64>], names: [&str; 3]) -> Vec<[f64; 3]> {
-    let (a, b, d) = (col(h, c, names[0]), col(h, c, names[1]), col(h, c, names[2]));
+    let (a, b, d) = (
+        col(h, c, names[0]),
+        col(h, c, names[1]),
+        col(h, c, names[2]),
+    );
     (0..a.len()).map(|i| [a[i], b[i], d[i]]).collect()
 }
 

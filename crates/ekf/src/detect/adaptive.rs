@@ -31,13 +31,15 @@ pub struct AdaptiveConfig {
 }
 
 impl Default for AdaptiveConfig {
+    /// Chosen by a global grid search on the 14 PyShoe VICON trials (docs/tracking.md: mean
+    /// ARMSE-2D 0.072 m; leave-one-out 0.075 m), never per recording.
     fn default() -> Self {
         Self {
             window: 0.025,
             weights: ShoeWeights::default(),
-            span: 2.0,
-            fraction: 0.35,
-            floor: 1e6,
+            span: 1.25,
+            fraction: 0.1,
+            floor: 3e6,
             ceiling: 1e9,
         }
     }
@@ -124,6 +126,7 @@ pub(super) fn detect(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

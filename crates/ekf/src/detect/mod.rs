@@ -96,7 +96,9 @@ impl Detector {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(Error::Config(format!("detector {name} must be > 0, got {v}")))
+                Err(Error::Config(format!(
+                    "detector {name} must be > 0, got {v}"
+                )))
             }
         };
         match self {

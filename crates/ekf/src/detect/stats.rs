@@ -55,7 +55,10 @@ pub fn are_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
 pub fn mv_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
     windowed(samples, w, |win| {
         let mean: Vector3<f64> = win.iter().map(|s| s.acc).sum::<Vector3<f64>>() / win.len() as f64;
-        win.iter().map(|s| (s.acc - mean).norm_squared()).sum::<f64>() / win.len() as f64
+        win.iter()
+            .map(|s| (s.acc - mean).norm_squared())
+            .sum::<f64>()
+            / win.len() as f64
     })
 }
 

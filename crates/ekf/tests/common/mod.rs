@@ -65,7 +65,7 @@ impl Default for WalkSpec {
 }
 
 /// A walk of `strides` strides, each a stance followed by a swing in which the foot moves
-/// `stride_len` forward on a minimum-jerk profile, lifts 0.1 m and pitches by up to 0.5 rad,
+/// `stride_len` forward on a minimum-jerk profile, lifts 0.1 m, pitches by up to ±0.5 rad, sways by 0.15 rad
 /// and turns by `turn`. Starts and ends with 1 s at rest.
 pub fn walk(spec: &WalkSpec) -> (Vec<ImuSample>, Vec<Truth>) {
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
@@ -108,11 +108,13 @@ pub fn walk(spec: &WalkSpec) -> (Vec<ImuSample>, Vec<Truth>) {
         let (b, bd, bdd) = bump(u);
         let psi = psi0 + spec.turn * s;
         let psid = spec.turn * sd * ds;
-        let theta = 0.5 * b;
-        let thetad = 0.5 * bd * ds;
-        // Horizontal motion along a path whose direction turns with psi: integrate exactly via
-        // the profile (closed form is messy), so use a fine Simpson integral for position and
-        // the analytic derivative for velocity/acceleration.
+        // Pitch: toe down after push-off, toe up before heel strike; roll: a small sway. Their
+        // rates never vanish together during swing, as on a real foot.
+        let (pa, pad) = pitch(u);
+        let theta = 0.8 * pa;
+        let thetad = 0.8 * pad * ds;
+        let phi = 0.15 * b;
+        let phid = 0.15 * bd * ds;
         let pos = if swinging || (i < spec.strides && u >= 1.0) {
             p0 + stride_delta(psi0, spec, u)
         } else {
@@ -124,14 +126,21 @@ pub fn walk(spec: &WalkSpec) -> (Vec<ImuSample>, Vec<Truth>) {
         let accel_along = spec.stride_len * sdd * ds * ds;
         let h = 0.1;
         let vel = dir * speed + Vector3::new(0.0, 0.0, h * bd * ds);
-        let acc = dir * accel_along + perp * (speed * psid) + Vector3::new(0.0, 0.0, h * bdd * ds * ds);
+        let acc =
+            dir * accel_along + perp * (speed * psid) + Vector3::new(0.0, 0.0, h * bdd * ds * ds);
         let pos = pos + Vector3::new(0.0, 0.0, h * b);
-        let (vel, acc) = if swinging { (vel, acc) } else { (Vector3::zeros(), Vector3::zeros()) };
-        let r_nf = Rotation3::from_axis_angle(&Vector3::z_axis(), psi)
-            * Rotation3::from_axis_angle(&Vector3::y_axis(), -theta);
+        let (vel, acc) = if swinging {
+            (vel, acc)
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), theta);
+        let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), phi);
+        let r_nf = Rotation3::from_axis_angle(&Vector3::z_axis(), psi) * ry * rx;
+        // R = Rz(ψ)·Ry(θ)·Rx(φ)  ⇒  ω_body = Rxᵀ Ryᵀ ẑ ψ̇ + Rxᵀ ŷ θ̇ + x̂ φ̇.
         let omega_f = if swinging {
-            Rotation3::from_axis_angle(&Vector3::y_axis(), -theta).inverse() * Vector3::z() * psid
-                + Vector3::y() * (-thetad)
+            rx.inverse() * (ry.inverse() * Vector3::z() * psid + Vector3::y() * thetad)
+                + Vector3::x() * phid
         } else {
             Vector3::zeros()
         };
@@ -150,11 +159,24 @@ pub fn walk(spec: &WalkSpec) -> (Vec<ImuSample>, Vec<Truth>) {
     (imu, truth)
 }
 
-/// Smooth 0 → 1 → 0 bump on [0, 1] with its derivatives (sin² profile).
+/// Smooth 0 → 1 → 0 bump on [0, 1] with its derivatives (sin⁴ profile: the second
+/// derivative is continuous too, so the specific force has no jumps at lift-off and landing).
 fn bump(u: f64) -> (f64, f64, f64) {
     let pi = std::f64::consts::PI;
-    let x = pi * u;
-    (x.sin().powi(2), pi * (2.0 * x).sin(), 2.0 * pi * pi * (2.0 * x).cos())
+    let (s, c) = (pi * u).sin_cos();
+    (
+        s.powi(4),
+        4.0 * pi * s.powi(3) * c,
+        4.0 * pi * pi * (3.0 * s * s * c * c - s.powi(4)),
+    )
+}
+
+/// Pitch profile sin(2πu)·sin²(πu) (zero with zero rate at both ends) and its derivative.
+fn pitch(u: f64) -> (f64, f64) {
+    let pi = std::f64::consts::PI;
+    let (a, b) = ((2.0 * pi * u).sin(), (pi * u).sin().powi(2));
+    let (ad, bd) = (2.0 * pi * (2.0 * pi * u).cos(), pi * (2.0 * pi * u).sin());
+    (a * b, ad * b + a * bd)
 }
 
 /// Horizontal displacement after swing fraction `u` of a stride starting at heading psi0.

@@ -56,7 +56,11 @@ impl ClimateConfig {
         let ramp = check_positive("ramp_s", self.ramp_s, 1e7)?;
         let hold1 = check_range("hold_end_s", self.hold_end_s, 0.0, 1e7)?;
         let gravity = check_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
-        for (name, v) in [("roll_deg", self.roll_deg), ("pitch_deg", self.pitch_deg), ("yaw_deg", self.yaw_deg)] {
+        for (name, v) in [
+            ("roll_deg", self.roll_deg),
+            ("pitch_deg", self.pitch_deg),
+            ("yaw_deg", self.yaw_deg),
+        ] {
             check_range(name, v, -360.0, 360.0)?;
         }
         let mut tl = Timeline::default();
@@ -66,6 +70,16 @@ impl ClimateConfig {
             pose: None,
             duration: hold0 + ramp + hold1,
         });
-        Ok(Scene::new("climate-chamber", tl, TempProfile::Ramp { c0, c1, hold0, ramp }, gravity))
+        Ok(Scene::new(
+            "climate-chamber",
+            tl,
+            TempProfile::Ramp {
+                c0,
+                c1,
+                hold0,
+                ramp,
+            },
+            gravity,
+        ))
     }
 }

@@ -141,12 +141,17 @@ impl CubeConfig {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut tl = Timeline::default();
         for (i, u) in cube_pose_up_vectors(self.edges).iter().enumerate() {
-            let yaw = if jitter > 0.0 { rng.random_range(-jitter..=jitter) } else { 0.0 };
+            let yaw = if jitter > 0.0 {
+                rng.random_range(-jitter..=jitter)
+            } else {
+                0.0
+            };
             let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * up_to_z(u);
             if i > 0 {
                 let q0 = tl.last_attitude();
-                let (axis, angle) =
-                    (q0.inverse() * q).axis_angle().unwrap_or((Unit::new_unchecked(Vector3::x()), 0.0));
+                let (axis, angle) = (q0.inverse() * q)
+                    .axis_angle()
+                    .unwrap_or((Unit::new_unchecked(Vector3::x()), 0.0));
                 tl.push(Piece::Move {
                     q0,
                     axis,
@@ -157,7 +162,12 @@ impl CubeConfig {
                     duration: move_s,
                 });
             }
-            tl.push(Piece::Hold { q, pos: Vector3::zeros(), pose: Some(i as u32 + 1), duration: dwell });
+            tl.push(Piece::Hold {
+                q,
+                pos: Vector3::zeros(),
+                pose: Some(i as u32 + 1),
+                duration: dwell,
+            });
         }
         Ok(Scene::new("cube", tl, TempProfile::Constant(temp), gravity))
     }

@@ -72,24 +72,41 @@ impl MagRotationConfig {
         let gravity = check_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
         let turns = check_positive("turns", f64::from(self.turns), 1e4)?;
         if self.axes.is_empty() || 2 * self.axes.len() as u64 + 1 > super::MAX_SEGMENTS {
-            return Err(MotionError::TooLarge { what: "mag-rotation axes (non-empty)", count: self.axes.len() as u64, limit: super::MAX_SEGMENTS / 2 });
+            return Err(MotionError::TooLarge {
+                what: "mag-rotation axes (non-empty)",
+                count: self.axes.len() as u64,
+                limit: super::MAX_SEGMENTS / 2,
+            });
         }
-        for (name, v) in [("roll_deg", self.roll_deg), ("pitch_deg", self.pitch_deg), ("yaw_deg", self.yaw_deg)] {
+        for (name, v) in [
+            ("roll_deg", self.roll_deg),
+            ("pitch_deg", self.pitch_deg),
+            ("yaw_deg", self.yaw_deg),
+        ] {
             check_range(name, v, -360.0, 360.0)?;
         }
         let q0 = attitude_deg(self.roll_deg, self.pitch_deg, self.yaw_deg);
         let hold = |tl: &mut Timeline| {
             if pause > 0.0 {
-                tl.push(Piece::Hold { q: q0, pos: Vector3::zeros(), pose: None, duration: pause });
+                tl.push(Piece::Hold {
+                    q: q0,
+                    pos: Vector3::zeros(),
+                    pose: None,
+                    duration: pause,
+                });
             }
         };
         let mut tl = Timeline::default();
         hold(&mut tl);
         for a in &self.axes {
             let v = Vector3::from(*a);
-            let axis = Unit::try_new(v, 1e-9).filter(|_| v.iter().all(|c| c.is_finite())).ok_or(
-                MotionError::InvalidParameter { name: "axes", value: v.norm(), reason: "each axis must be finite and non-zero" },
-            )?;
+            let axis = Unit::try_new(v, 1e-9)
+                .filter(|_| v.iter().all(|c| c.is_finite()))
+                .ok_or(MotionError::InvalidParameter {
+                    name: "axes",
+                    value: v.norm(),
+                    reason: "each axis must be finite and non-zero",
+                })?;
             tl.push(Piece::Move {
                 q0,
                 axis,
@@ -101,6 +118,11 @@ impl MagRotationConfig {
             });
             hold(&mut tl);
         }
-        Ok(Scene::new("mag-rotation", tl, TempProfile::Constant(temp), gravity))
+        Ok(Scene::new(
+            "mag-rotation",
+            tl,
+            TempProfile::Constant(temp),
+            gravity,
+        ))
     }
 }

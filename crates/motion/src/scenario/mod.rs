@@ -13,7 +13,11 @@ use nalgebra::UnitQuaternion;
 
 /// Attitude from Euler angles in degrees, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`.
 pub(crate) fn attitude_deg(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_euler_angles(roll_deg.to_radians(), pitch_deg.to_radians(), yaw_deg.to_radians())
+    UnitQuaternion::from_euler_angles(
+        roll_deg.to_radians(),
+        pitch_deg.to_radians(),
+        yaw_deg.to_radians(),
+    )
 }
 
 /// Maximum number of timeline segments a configuration may ask for (bounds allocation).

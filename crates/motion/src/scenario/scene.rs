@@ -11,7 +11,12 @@ use crate::truth::{Label, Motion, TruthSample, clamp_time};
 #[derive(Debug, Clone)]
 pub(crate) enum Piece {
     /// At rest in pose `q` at `pos`.
-    Hold { q: UnitQuaternion<f64>, pos: Vector3<f64>, pose: Option<u32>, duration: f64 },
+    Hold {
+        q: UnitQuaternion<f64>,
+        pos: Vector3<f64>,
+        pose: Option<u32>,
+        duration: f64,
+    },
     /// Handling: attitude `q0·exp(axis·angle·s(u))` with a minimum-jerk `s`, position moving from
     /// `pos0` to `pos1` (minimum jerk) plus a vertical bump of height `lift`.
     Move {
@@ -25,13 +30,23 @@ pub(crate) enum Piece {
     },
     /// Rotation table: the sensor mounted with `mount` (body `axis_b` on the vertical table axis),
     /// table angle `phi0 + ∫rate`, rate ramping from `r0` to `r1` (rad/s) over `ramp`, then constant.
-    Spin { mount: UnitQuaternion<f64>, axis_b: Vector3<f64>, phi0: f64, r0: f64, r1: f64, ramp: f64, duration: f64 },
+    Spin {
+        mount: UnitQuaternion<f64>,
+        axis_b: Vector3<f64>,
+        phi0: f64,
+        r0: f64,
+        r1: f64,
+        ramp: f64,
+        duration: f64,
+    },
 }
 
 impl Piece {
     pub fn duration(&self) -> f64 {
         match self {
-            Piece::Hold { duration, .. } | Piece::Move { duration, .. } | Piece::Spin { duration, .. } => *duration,
+            Piece::Hold { duration, .. }
+            | Piece::Move { duration, .. }
+            | Piece::Spin { duration, .. } => *duration,
         }
     }
 
@@ -39,7 +54,9 @@ impl Piece {
     pub fn end_attitude(&self) -> UnitQuaternion<f64> {
         match self {
             Piece::Hold { q, .. } => *q,
-            Piece::Move { q0, axis, angle, .. } => q0 * UnitQuaternion::from_axis_angle(axis, *angle),
+            Piece::Move {
+                q0, axis, angle, ..
+            } => q0 * UnitQuaternion::from_axis_angle(axis, *angle),
             Piece::Spin { mount, .. } => {
                 let phi = self.spin_angle(self.duration()).0;
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi) * mount
@@ -49,23 +66,49 @@ impl Piece {
 
     /// Table angle (rad) and rate (rad/s) of a spin at local time `tau`.
     fn spin_angle(&self, tau: f64) -> (f64, f64, f64) {
-        let Piece::Spin { phi0, r0, r1, ramp, .. } = self else { return (0.0, 0.0, 0.0) };
+        let Piece::Spin {
+            phi0, r0, r1, ramp, ..
+        } = self
+        else {
+            return (0.0, 0.0, 0.0);
+        };
         if tau < *ramp {
             let u = tau / ramp;
             let (s, ds, _) = min_jerk(u);
             let dr = r1 - r0;
-            (phi0 + r0 * tau + dr * ramp * min_jerk_integral(u), r0 + dr * s, dr * ds / ramp)
+            (
+                phi0 + r0 * tau + dr * ramp * min_jerk_integral(u),
+                r0 + dr * s,
+                dr * ds / ramp,
+            )
         } else {
-            (phi0 + r0 * ramp + 0.5 * (r1 - r0) * ramp + r1 * (tau - ramp), *r1, 0.0)
+            (
+                phi0 + r0 * ramp + 0.5 * (r1 - r0) * ramp + r1 * (tau - ramp),
+                *r1,
+                0.0,
+            )
         }
     }
 
     fn eval(&self, tau: f64) -> (Kin, Label) {
         match self {
-            Piece::Hold { q, pos, pose, .. } => {
-                (Kin::at_rest(*pos, *q), Label { pose: *pose, w_ref: None, stationary: true })
-            }
-            Piece::Move { q0, axis, angle, pos0, pos1, lift, duration } => {
+            Piece::Hold { q, pos, pose, .. } => (
+                Kin::at_rest(*pos, *q),
+                Label {
+                    pose: *pose,
+                    w_ref: None,
+                    stationary: true,
+                },
+            ),
+            Piece::Move {
+                q0,
+                axis,
+                angle,
+                pos0,
+                pos1,
+                lift,
+                duration,
+            } => {
                 let s = step(tau, 0.0, *duration, 0.0, 1.0);
                 let z = pulse(tau, 0.0, *duration, *lift);
                 let dp = pos1 - pos0;
@@ -78,9 +121,21 @@ impl Piece {
                     // Rotation about an axis fixed in the body: the body rate is along that axis.
                     omega_b: axis.into_inner() * (angle * s.d),
                 };
-                (kin, Label { pose: None, w_ref: None, stationary: false })
+                (
+                    kin,
+                    Label {
+                        pose: None,
+                        w_ref: None,
+                        stationary: false,
+                    },
+                )
             }
-            Piece::Spin { mount, axis_b, ramp, .. } => {
+            Piece::Spin {
+                mount,
+                axis_b,
+                ramp,
+                ..
+            } => {
                 let (phi, rate, _) = self.spin_angle(tau);
                 let q_nb = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), phi) * mount;
                 let kin = Kin {
@@ -107,14 +162,24 @@ impl Piece {
 pub(crate) enum TempProfile {
     Constant(f64),
     /// Hold `c0` for `hold0`, ramp linearly to `c1` over `ramp`, then hold `c1`.
-    Ramp { c0: f64, c1: f64, hold0: f64, ramp: f64 },
+    Ramp {
+        c0: f64,
+        c1: f64,
+        hold0: f64,
+        ramp: f64,
+    },
 }
 
 impl TempProfile {
     fn at(&self, t: f64) -> f64 {
         match *self {
             TempProfile::Constant(c) => c,
-            TempProfile::Ramp { c0, c1, hold0, ramp } => {
+            TempProfile::Ramp {
+                c0,
+                c1,
+                hold0,
+                ramp,
+            } => {
                 let u = ((t - hold0) / ramp).clamp(0.0, 1.0);
                 c0 + (c1 - c0) * u
             }
@@ -138,7 +203,9 @@ impl Timeline {
     }
 
     pub fn last_attitude(&self) -> UnitQuaternion<f64> {
-        self.pieces.last().map_or_else(UnitQuaternion::identity, Piece::end_attitude)
+        self.pieces
+            .last()
+            .map_or_else(UnitQuaternion::identity, Piece::end_attitude)
     }
 }
 
@@ -152,8 +219,18 @@ pub struct Scene {
 }
 
 impl Scene {
-    pub(crate) fn new(name: &'static str, timeline: Timeline, temp: TempProfile, gravity: f64) -> Self {
-        Self { name, timeline, temp, gravity }
+    pub(crate) fn new(
+        name: &'static str,
+        timeline: Timeline,
+        temp: TempProfile,
+        gravity: f64,
+    ) -> Self {
+        Self {
+            name,
+            timeline,
+            temp,
+            gravity,
+        }
     }
 
     /// Scenario name (`static`, `cube`, …).
@@ -186,7 +263,10 @@ impl Motion for Scene {
                 t,
                 self.gravity,
                 temp_c,
-                Label { stationary: true, ..Label::default() },
+                Label {
+                    stationary: true,
+                    ..Label::default()
+                },
             ),
         }
     }

@@ -45,7 +45,11 @@ impl StaticConfig {
         let duration = check_positive("duration_s", self.duration_s, 1e7)?;
         let gravity = check_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
         let temp = check_range("temp_c", self.temp_c, -100.0, 200.0)?;
-        for (name, v) in [("roll_deg", self.roll_deg), ("pitch_deg", self.pitch_deg), ("yaw_deg", self.yaw_deg)] {
+        for (name, v) in [
+            ("roll_deg", self.roll_deg),
+            ("pitch_deg", self.pitch_deg),
+            ("yaw_deg", self.yaw_deg),
+        ] {
             check_range(name, v, -360.0, 360.0)?;
         }
         let mut tl = Timeline::default();
@@ -55,6 +59,11 @@ impl StaticConfig {
             pose: None,
             duration,
         });
-        Ok(Scene::new("static", tl, TempProfile::Constant(temp), gravity))
+        Ok(Scene::new(
+            "static",
+            tl,
+            TempProfile::Constant(temp),
+            gravity,
+        ))
     }
 }

@@ -52,8 +52,14 @@ impl Default for TurntableConfig {
 /// Mount attitude putting body axis `axis` on the navigation z axis, and that body axis.
 fn mount(axis: char) -> Option<(UnitQuaternion<f64>, Vector3<f64>)> {
     match axis {
-        'x' => Some((UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -FRAC_PI_2), Vector3::x())),
-        'y' => Some((UnitQuaternion::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2), Vector3::y())),
+        'x' => Some((
+            UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -FRAC_PI_2),
+            Vector3::x(),
+        )),
+        'y' => Some((
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), FRAC_PI_2),
+            Vector3::y(),
+        )),
         'z' => Some((UnitQuaternion::identity(), Vector3::z())),
         _ => None,
     }
@@ -69,7 +75,11 @@ impl TurntableConfig {
         let gravity = check_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
         let n = (self.rates_deg_s.len() as u64 + 2) * self.axes.len() as u64;
         if n > super::MAX_SEGMENTS || self.rates_deg_s.is_empty() || self.axes.is_empty() {
-            return Err(MotionError::TooLarge { what: "turntable rates × axes (both non-empty)", count: n, limit: super::MAX_SEGMENTS });
+            return Err(MotionError::TooLarge {
+                what: "turntable rates × axes (both non-empty)",
+                count: n,
+                limit: super::MAX_SEGMENTS,
+            });
         }
         let mut mounts = Vec::with_capacity(self.axes.len());
         for c in self.axes.chars() {
@@ -88,21 +98,52 @@ impl TurntableConfig {
         for (k, &(m, axis_b)) in mounts.iter().enumerate() {
             if k > 0 {
                 let q0 = tl.last_attitude();
-                let (axis, angle) = (q0.inverse() * m).axis_angle().unwrap_or((Vector3::x_axis(), 0.0));
-                tl.push(Piece::Move { q0, axis, angle, pos0: Vector3::zeros(), pos1: Vector3::zeros(), lift: 0.0, duration: remount });
+                let (axis, angle) = (q0.inverse() * m)
+                    .axis_angle()
+                    .unwrap_or((Vector3::x_axis(), 0.0));
+                tl.push(Piece::Move {
+                    q0,
+                    axis,
+                    angle,
+                    pos0: Vector3::zeros(),
+                    pos1: Vector3::zeros(),
+                    lift: 0.0,
+                    duration: remount,
+                });
             }
             let mut phi = 0.0;
             let mut r0 = 0.0;
             // The commanded segments, then a stop ramp with no constant part.
-            let plan = rates.iter().map(|&r| (r, segment)).chain(std::iter::once((0.0, ramp)));
+            let plan = rates
+                .iter()
+                .map(|&r| (r, segment))
+                .chain(std::iter::once((0.0, ramp)));
             for (r1, duration) in plan {
-                tl.push(Piece::Spin { mount: m, axis_b, phi0: phi, r0, r1, ramp, duration });
+                tl.push(Piece::Spin {
+                    mount: m,
+                    axis_b,
+                    phi0: phi,
+                    r0,
+                    r1,
+                    ramp,
+                    duration,
+                });
                 phi = spin_end_angle(phi, r0, r1, ramp, duration).rem_euclid(TAU);
                 r0 = r1;
             }
         }
-        tl.push(Piece::Hold { q: tl.last_attitude(), pos: Vector3::zeros(), pose: None, duration: 1.0 });
-        Ok(Scene::new("turntable", tl, TempProfile::Constant(temp), gravity))
+        tl.push(Piece::Hold {
+            q: tl.last_attitude(),
+            pos: Vector3::zeros(),
+            pose: None,
+            duration: 1.0,
+        });
+        Ok(Scene::new(
+            "turntable",
+            tl,
+            TempProfile::Constant(temp),
+            gravity,
+        ))
     }
 }
 

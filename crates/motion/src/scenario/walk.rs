@@ -13,13 +13,15 @@
 //! # One stride
 //! A cycle of `stride_period_s` is a stance (`stance_fraction` of it: foot flat, exactly at rest)
 //! followed by a movement phase. With `τ` the fraction of the movement phase:
-//! * pitch (toe up positive): 0 → `toe_off_pitch_deg` at τ = 0.28 (heel-off, rolling over the toe)
-//!   → `heel_strike_pitch_deg` at τ = 0.84 (swing, heel strike) → 0 at τ = 1 (foot flat);
-//! * forward motion, yaw change and a clearance bump of `clearance_m` during τ ∈ [0.10, 0.92];
+//! * pitch (toe up positive): 0 → `toe_off_pitch_deg` at τ = 0.30 (heel-off, rolling over the toe)
+//!   → `heel_strike_pitch_deg` at τ = 0.78 (swing, heel strike) → 0 at τ = 1 (foot flat);
+//! * forward motion, yaw change and a clearance bump of `clearance_m` during τ ∈ [0.05, 0.95];
 //! * a roll bump of `swing_roll_deg` during τ ∈ [0.25, 0.85].
 //!
-//! Each piece is a minimum-jerk step (or a C2 bump), so the trajectory is C2 and all derivatives are
-//! analytic. The sensor does not rotate about itself: the foot rotates about a pivot that blends
+//! Each piece is a septic smoothstep (or a `u⁴(1−u)⁴` bump) with zero rate, acceleration and jerk at
+//! its ends, so the trajectory is C3 and all derivatives are analytic. (C2 minimum-jerk pieces were
+//! tried first: the jumps of jerk at their joints cost a 640 Hz strapdown ~1e-6 rad of tilt per
+//! stride, i.e. centimetres of drift over the walk.) The sensor does not rotate about itself: the foot rotates about a pivot that blends
 //! from the toe (heel-off) to the heel (heel strike) during τ ∈ [0.35, 0.65]. With `ℓ(t)` the body
 //! vector from the sensor to the pivot and `a(t)` the planned flat-foot sensor position, the sensor
 //! is at `p = a + R_z(ψ)·ℓ − R·ℓ`: the pivot stays where the flat foot would put it while the foot
@@ -28,7 +30,7 @@
 //! Seeded variation (uniform, relative standard deviation `variation`): stride period, stride
 //! length, pitch extremes, clearance and roll per stride; lateral foot placement ± `lateral_jitter_m`.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -37,7 +39,7 @@ use std::f64::consts::TAU;
 use super::default_gravity;
 use crate::error::{MotionError, check_positive, check_range};
 use crate::kin::Kin;
-use crate::profile::{Jet, pulse, step};
+use crate::profile::{Jet, pulse_c3, step_c3};
 use crate::truth::{Label, Motion, TruthSample, clamp_time};
 
 /// Configuration of the `walk` scenario.
@@ -96,7 +98,7 @@ impl Default for WalkConfig {
             laps: 3,
             stride_length_m: 1.4,
             stride_period_s: 1.1,
-            stance_fraction: 0.42,
+            stance_fraction: 0.40,
             clearance_m: 0.08,
             toe_off_pitch_deg: -40.0,
             heel_strike_pitch_deg: 20.0,
@@ -138,10 +140,10 @@ pub struct Footprint {
 }
 
 // Phase fractions of the movement phase (see the module docs).
-const MOVE_START: f64 = 0.10;
-const MOVE_END: f64 = 0.92;
-const TOE_OFF: f64 = 0.28;
-const HEEL_STRIKE: f64 = 0.84;
+const MOVE_START: f64 = 0.05;
+const MOVE_END: f64 = 0.95;
+const TOE_OFF: f64 = 0.30;
+const HEEL_STRIKE: f64 = 0.78;
 const ROLL_START: f64 = 0.25;
 const ROLL_END: f64 = 0.85;
 const PIVOT_START: f64 = 0.35;
@@ -196,10 +198,18 @@ impl Walk {
         let period = check_positive("stride_period_s", c.stride_period_s, 10.0)?;
         let stance = check_range("stance_fraction", c.stance_fraction, 0.1, 0.9)?;
         let clearance = check_range("clearance_m", c.clearance_m, 0.0, 1.0)?;
-        let toe_pitch = check_range("toe_off_pitch_deg", c.toe_off_pitch_deg, -89.0, 0.0)?.to_radians();
-        let heel_pitch = check_range("heel_strike_pitch_deg", c.heel_strike_pitch_deg, 0.0, 89.0)?.to_radians();
+        let toe_pitch =
+            check_range("toe_off_pitch_deg", c.toe_off_pitch_deg, -89.0, 0.0)?.to_radians();
+        let heel_pitch =
+            check_range("heel_strike_pitch_deg", c.heel_strike_pitch_deg, 0.0, 89.0)?.to_radians();
         let roll = check_range("swing_roll_deg", c.swing_roll_deg, -45.0, 45.0)?.to_radians();
-        let max_turn = check_range("max_turn_per_stride_deg", c.max_turn_per_stride_deg, 1.0, 180.0)?.to_radians();
+        let max_turn = check_range(
+            "max_turn_per_stride_deg",
+            c.max_turn_per_stride_deg,
+            1.0,
+            180.0,
+        )?
+        .to_radians();
         let offset = check_range("foot_offset_m", c.foot_offset_m, 0.0, 1.0)?;
         let to_toe = check_range("imu_to_toe_m", c.imu_to_toe_m, 0.0, 1.0)?;
         let to_heel = check_range("imu_to_heel_m", c.imu_to_heel_m, 0.0, 1.0)?;
@@ -211,27 +221,44 @@ impl Walk {
         let temp_c = check_range("temp_c", c.temp_c, -100.0, 200.0)?;
         let gravity = check_range("gravity_m_s2", c.gravity_m_s2, 0.0, 100.0)?;
 
-        let legs: &[f64] = if width == 0.0 { &[length, length] } else { &[length, width, length, width] };
+        let legs: &[f64] = if width == 0.0 {
+            &[length, length]
+        } else {
+            &[length, width, length, width]
+        };
         let turn = TAU / legs.len() as f64;
         let turn_strides = (turn / max_turn - 1e-9).ceil().max(1.0);
-        let per_lap: f64 = legs.iter().map(|l| (l / stride_len).round().max(1.0) + turn_strides).sum();
+        let per_lap: f64 = legs
+            .iter()
+            .map(|l| (l / stride_len).round().max(1.0) + turn_strides)
+            .sum();
         let estimate = laps * per_lap + 1.0;
         if estimate > super::MAX_SEGMENTS as f64 {
-            return Err(MotionError::TooLarge { what: "walk strides", count: estimate as u64, limit: super::MAX_SEGMENTS });
+            return Err(MotionError::TooLarge {
+                what: "walk strides",
+                count: estimate as u64,
+                limit: super::MAX_SEGMENTS,
+            });
         }
 
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut fps = Vec::with_capacity(estimate as usize);
         let mut yaw = 0.0;
         let mut corner = Vector3::zeros();
-        fps.push(Footprint { pos: right_of(0.0) * offset, yaw });
+        fps.push(Footprint {
+            pos: right_of(0.0) * offset,
+            yaw,
+        });
         let mut weights = Vec::new();
         for lap in 0..c.laps {
             for (j, &len) in legs.iter().enumerate() {
                 if lap > 0 || j > 0 {
                     for i in 1..=turn_strides as u32 {
                         let y = yaw + turn * f64::from(i) / turn_strides;
-                        fps.push(Footprint { pos: corner + right_of(y) * offset, yaw: y });
+                        fps.push(Footprint {
+                            pos: corner + right_of(y) * offset,
+                            yaw: y,
+                        });
                     }
                     yaw += turn;
                 }
@@ -242,8 +269,14 @@ impl Walk {
                 let mut along = 0.0;
                 for (i, w) in weights.iter().enumerate() {
                     along += w;
-                    let lateral = if i + 1 < n { jitter * rng.random_range(-1.0..=1.0) } else { 0.0 };
-                    let pos = corner + ahead(yaw) * (len * along / total) + right_of(yaw) * (offset + lateral);
+                    let lateral = if i + 1 < n {
+                        jitter * rng.random_range(-1.0..=1.0)
+                    } else {
+                        0.0
+                    };
+                    let pos = corner
+                        + ahead(yaw) * (len * along / total)
+                        + right_of(yaw) * (offset + lateral);
                     fps.push(Footprint { pos, yaw });
                 }
                 corner += ahead(yaw) * len;
@@ -306,51 +339,91 @@ impl Walk {
 
     /// Distance between successive stances, summed (m): the distance the foot travels over ground.
     pub fn path_length_m(&self) -> f64 {
-        self.footprints.windows(2).map(|w| (w[1].pos - w[0].pos).norm()).sum()
+        self.footprints
+            .windows(2)
+            .map(|w| (w[1].pos - w[0].pos).norm())
+            .sum()
     }
 
     fn at_rest(&self, t: f64, f: &Footprint) -> TruthSample {
         let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), f.yaw);
-        Kin::at_rest(f.pos, q).into_sample(t, self.gravity, self.temp_c, Label { stationary: true, ..Label::default() })
+        Kin::at_rest(f.pos, q).into_sample(
+            t,
+            self.gravity,
+            self.temp_c,
+            Label {
+                stationary: true,
+                ..Label::default()
+            },
+        )
     }
 
     fn moving(&self, t: f64, s: &Stride) -> TruthSample {
         let at = |f: f64| s.t_move + f * s.dur;
         let e_z = Vector3::z();
         // Planned flat-foot position and heading.
-        let sh = step(t, at(MOVE_START), at(MOVE_END), 0.0, 1.0);
-        let lift = pulse(t, at(MOVE_START), at(MOVE_END), s.clearance);
+        let sh = step_c3(t, at(MOVE_START), at(MOVE_END), 0.0, 1.0);
+        let lift = pulse_c3(t, at(MOVE_START), at(MOVE_END), s.clearance);
         let dp = s.to.pos - s.from.pos;
         let a = s.from.pos + dp * sh.v + e_z * lift.v;
         let da = dp * sh.d + e_z * lift.d;
         let dda = dp * sh.dd + e_z * lift.dd;
         let dyaw = s.to.yaw - s.from.yaw;
-        let psi = Jet { v: s.from.yaw + dyaw * sh.v, d: dyaw * sh.d, dd: dyaw * sh.dd };
+        let psi = Jet {
+            v: s.from.yaw + dyaw * sh.v,
+            d: dyaw * sh.d,
+            dd: dyaw * sh.dd,
+        };
         // Pitch about body y is nose-down positive, so it is minus the toe-up pitch.
         let up = if t < at(TOE_OFF) {
-            step(t, s.t_move, at(TOE_OFF), 0.0, s.toe_pitch)
+            step_c3(t, s.t_move, at(TOE_OFF), 0.0, s.toe_pitch)
         } else if t < at(HEEL_STRIKE) {
-            step(t, at(TOE_OFF), at(HEEL_STRIKE), s.toe_pitch, s.heel_pitch)
+            step_c3(t, at(TOE_OFF), at(HEEL_STRIKE), s.toe_pitch, s.heel_pitch)
         } else {
-            step(t, at(HEEL_STRIKE), s.t_move + s.dur, s.heel_pitch, 0.0)
+            step_c3(t, at(HEEL_STRIKE), s.t_move + s.dur, s.heel_pitch, 0.0)
         };
-        let th = Jet { v: -up.v, d: -up.d, dd: -up.dd };
-        let ph = pulse(t, at(ROLL_START), at(ROLL_END), s.roll);
-        let blend = step(t, at(PIVOT_START), at(PIVOT_END), 0.0, 1.0);
+        let th = Jet {
+            v: -up.v,
+            d: -up.d,
+            dd: -up.dd,
+        };
+        let ph = pulse_c3(t, at(ROLL_START), at(ROLL_END), s.roll);
+        let blend = step_c3(t, at(PIVOT_START), at(PIVOT_END), 0.0, 1.0);
         let dl = self.heel - self.toe;
         let (l, dl1, dl2) = (self.toe + dl * blend.v, dl * blend.d, dl * blend.dd);
 
+        // Half-angle sines and cosines give both the quaternion and (by the double-angle formulas)
+        // the full-angle terms of the body rate: three `sin_cos` per sample instead of seven.
+        let (sp2, cp2) = (0.5 * ph.v).sin_cos();
+        let (st2, ct2) = (0.5 * th.v).sin_cos();
+        let (sy2, cy2) = (0.5 * psi.v).sin_cos();
+        let (sph, cph) = (2.0 * sp2 * cp2, 1.0 - 2.0 * sp2 * sp2);
+        let (sth, cth) = (2.0 * st2 * ct2, 1.0 - 2.0 * st2 * st2);
+        let (sps, cps) = (2.0 * sy2 * cy2, 1.0 - 2.0 * sy2 * sy2);
+        // R = Rz(ψ)·Ry(θ)·Rx(φ), the same as `UnitQuaternion::from_euler_angles(φ, θ, ψ)`.
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(
+            cy2 * ct2 * cp2 + sy2 * st2 * sp2,
+            cy2 * ct2 * sp2 - sy2 * st2 * cp2,
+            cy2 * st2 * cp2 + sy2 * ct2 * sp2,
+            sy2 * ct2 * cp2 - cy2 * st2 * sp2,
+        ));
+        let r = q.to_rotation_matrix();
+        let r_flat =
+            |v: Vector3<f64>| Vector3::new(cps * v.x - sps * v.y, sps * v.x + cps * v.y, v.z);
         // Body rate and its derivative for R = Rz(ψ)·Ry(θ)·Rx(φ).
-        let (sph, cph) = ph.v.sin_cos();
-        let (sth, cth) = th.v.sin_cos();
-        let w = Vector3::new(ph.d - psi.d * sth, th.d * cph + psi.d * cth * sph, -th.d * sph + psi.d * cth * cph);
+        let w = Vector3::new(
+            ph.d - psi.d * sth,
+            th.d * cph + psi.d * cth * sph,
+            -th.d * sph + psi.d * cth * cph,
+        );
         let dw = Vector3::new(
             ph.dd - psi.dd * sth - psi.d * th.d * cth,
-            th.dd * cph - th.d * ph.d * sph + psi.dd * cth * sph - psi.d * th.d * sth * sph + psi.d * ph.d * cth * cph,
-            -th.dd * sph - th.d * ph.d * cph + psi.dd * cth * cph - psi.d * th.d * sth * cph - psi.d * ph.d * cth * sph,
+            th.dd * cph - th.d * ph.d * sph + psi.dd * cth * sph - psi.d * th.d * sth * sph
+                + psi.d * ph.d * cth * cph,
+            -th.dd * sph - th.d * ph.d * cph + psi.dd * cth * cph
+                - psi.d * th.d * sth * cph
+                - psi.d * ph.d * cth * sph,
         );
-        let q = UnitQuaternion::from_euler_angles(ph.v, th.v, psi.v);
-        let q_flat = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), psi.v);
         let w_flat = Vector3::new(0.0, 0.0, psi.d);
         let dw_flat = Vector3::new(0.0, 0.0, psi.dd);
         // Lever `l` carried by a rotating frame: first and second derivatives in body axes.
@@ -362,9 +435,9 @@ impl Walk {
         let (vf, af) = lever(&w_flat, &dw_flat);
         let (vb, ab) = lever(&w, &dw);
         let kin = Kin {
-            pos: a + q_flat * l - q * l,
-            vel: da + q_flat * vf - q * vb,
-            acc: dda + q_flat * af - q * ab,
+            pos: a + r_flat(l) - r * l,
+            vel: da + r_flat(vf) - r * vb,
+            acc: dda + r_flat(af) - r * ab,
             q_nb: q,
             omega_b: w,
         };
@@ -383,6 +456,10 @@ impl Motion for Walk {
         let Some(s) = k.checked_sub(1).and_then(|m| self.strides.get(m)) else {
             return self.at_rest(t, &self.footprints[0]);
         };
-        if t < s.t_move + s.dur { self.moving(t, s) } else { self.at_rest(t, &s.to) }
+        if t < s.t_move + s.dur {
+            self.moving(t, s)
+        } else {
+            self.at_rest(t, &s.to)
+        }
     }
 }

@@ -27,7 +27,9 @@ pub fn diff_errors(m: &dyn Motion, gravity: f64, n: usize, seed: u64) -> DiffErr
         let (a, s, b) = (m.sample(t - h), m.sample(t), m.sample(t + h));
         let vel = (b.pos - a.pos) / (2.0 * h);
         let acc = (b.vel - a.vel) / (2.0 * h);
-        let f_b = s.q_nb.inverse_transform_vector(&(acc + Vector3::new(0.0, 0.0, gravity)));
+        let f_b = s
+            .q_nb
+            .inverse_transform_vector(&(acc + Vector3::new(0.0, 0.0, gravity)));
         let omega = (a.q_nb.inverse() * b.q_nb).scaled_axis() / (2.0 * h);
         e.vel = e.vel.max((vel - s.vel).norm());
         e.f_b = e.f_b.max((f_b - s.f_b).norm());
@@ -60,7 +62,11 @@ fn deriv(s: &State, w: &Vector3<f64>, f: &Vector3<f64>, g: f64) -> State {
 }
 
 fn add(s: &State, d: &State, h: f64) -> State {
-    State { q: s.q + d.q * h, v: s.v + d.v * h, p: s.p + d.p * h }
+    State {
+        q: s.q + d.q * h,
+        v: s.v + d.v * h,
+        p: s.p + d.p * h,
+    }
 }
 
 /// Integrates `omega_b` and `f_b` sampled at `rate_hz` from the first sample's state, with RK4
@@ -69,8 +75,15 @@ fn add(s: &State, d: &State, h: f64) -> State {
 pub fn strapdown(m: &dyn Motion, rate_hz: f64, gravity: f64) -> StrapdownErrors {
     let samples: Vec<TruthSample> = sample_grid(m, rate_hz).collect();
     let s0 = &samples[0];
-    let mut st = State { q: *s0.q_nb.quaternion(), v: s0.vel, p: s0.pos };
-    let mut e = StrapdownErrors { samples: samples.len(), ..Default::default() };
+    let mut st = State {
+        q: *s0.q_nb.quaternion(),
+        v: s0.vel,
+        p: s0.pos,
+    };
+    let mut e = StrapdownErrors {
+        samples: samples.len(),
+        ..Default::default()
+    };
     for k in (0..samples.len().saturating_sub(2)).step_by(2) {
         let (a, b, c) = (&samples[k], &samples[k + 1], &samples[k + 2]);
         let h = c.t - a.t;
@@ -85,7 +98,9 @@ pub fn strapdown(m: &dyn Motion, rate_hz: f64, gravity: f64) -> StrapdownErrors 
             p: st.p + (k1.p + k2.p * 2.0 + k3.p * 2.0 + k4.p) * (h / 6.0),
         };
         e.pos = e.pos.max((st.p - c.pos).norm());
-        e.att = e.att.max((UnitQuaternion::new_normalize(st.q).inverse() * c.q_nb).angle());
+        e.att = e
+            .att
+            .max((UnitQuaternion::new_normalize(st.q).inverse() * c.q_nb).angle());
     }
     e
 }

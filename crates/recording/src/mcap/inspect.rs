@@ -86,11 +86,13 @@ pub fn info(path: &Path) -> Result<Info> {
             out.messages += 1;
             let t = header.log_time;
             out.span_ns = Some(out.span_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
-            let e = channels.entry(header.channel_id).or_insert_with(|| ChannelInfo {
-                id: header.channel_id,
-                topic: "<unknown channel>".into(),
-                ..ChannelInfo::default()
-            });
+            let e = channels
+                .entry(header.channel_id)
+                .or_insert_with(|| ChannelInfo {
+                    id: header.channel_id,
+                    topic: "<unknown channel>".into(),
+                    ..ChannelInfo::default()
+                });
             e.messages += 1;
             e.span_ns = Some(e.span_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
         }
@@ -172,9 +174,16 @@ impl fmt::Display for Info {
             )?;
         }
         writeln!(f, "channels:")?;
-        let w = self.channels.iter().map(|c| c.topic.len()).max().unwrap_or(0);
+        let w = self
+            .channels
+            .iter()
+            .map(|c| c.topic.len())
+            .max()
+            .unwrap_or(0);
         for c in &self.channels {
-            let rate = c.rate_hz().map_or(String::new(), |r| format!(" ({r:.2} Hz)"));
+            let rate = c
+                .rate_hz()
+                .map_or(String::new(), |r| format!(" ({r:.2} Hz)"));
             let schema = match &c.schema {
                 Some((n, e)) => format!("{n} [{e}]"),
                 None => format!("<no schema> [{}]", c.message_encoding),
@@ -261,7 +270,11 @@ pub fn doctor(path: &Path, opts: &DoctorOptions) -> Result<DoctorReport> {
     let scan = scan(path, |rec, place| match rec {
         Record::Schema { header, data } => {
             if header.id == 0 {
-                note(Severity::Error, place.offset, "schema with id 0 (reserved for none)".into());
+                note(
+                    Severity::Error,
+                    place.offset,
+                    "schema with id 0 (reserved for none)".into(),
+                );
                 return;
             }
             let v = (header.name.clone(), header.encoding.clone(), data.to_vec());
@@ -309,7 +322,10 @@ pub fn doctor(path: &Path, opts: &DoctorOptions) -> Result<DoctorReport> {
                     note(
                         Severity::Error,
                         place.offset,
-                        format!("message on channel {} that was never defined", header.channel_id),
+                        format!(
+                            "message on channel {} that was never defined",
+                            header.channel_id
+                        ),
                     );
                 }
             }
@@ -341,7 +357,11 @@ pub fn doctor(path: &Path, opts: &DoctorOptions) -> Result<DoctorReport> {
         );
     }
     if decreasing > 1 {
-        note(order_sev, 0, format!("log time decreases {decreasing} times in all"));
+        note(
+            order_sev,
+            0,
+            format!("log time decreases {decreasing} times in all"),
+        );
     }
     if let Some((offset, st)) = statistics {
         // Statistics describe the whole file, so they can only match a complete read.
@@ -371,7 +391,10 @@ pub fn doctor(path: &Path, opts: &DoctorOptions) -> Result<DoctorReport> {
                 note(
                     Severity::Error,
                     offset,
-                    format!("statistics say {} chunks, {chunks} were read", st.chunk_count),
+                    format!(
+                        "statistics say {} chunks, {chunks} were read",
+                        st.chunk_count
+                    ),
                 );
             }
         }
@@ -454,9 +477,10 @@ pub fn recover(input: &Path, output: &Path, opts: &RecorderOptions) -> Result<Re
         let res: mcap::McapResult<()> = (|| {
             match rec {
                 Record::Schema { header, data } if header.id != 0 => {
-                    if !schema_map.contains_key(&header.id) {
-                        let id = w.add_schema(&header.name, &header.encoding, data)?;
-                        schema_map.insert(header.id, id);
+                    if let std::collections::btree_map::Entry::Vacant(e) =
+                        schema_map.entry(header.id)
+                    {
+                        e.insert(w.add_schema(&header.name, &header.encoding, data)?);
                     }
                 }
                 Record::Channel(c) => {

@@ -33,10 +33,10 @@ where
         Record::Channel(c) => {
             raw_ids.insert(c.id, c.topic == TOPIC_RAW);
         }
-        Record::Message { header, data } => {
-            if raw_ids.get(&header.channel_id).copied().unwrap_or(false) {
-                on_raw(header.log_time, data);
-            }
+        Record::Message { header, data }
+            if raw_ids.get(&header.channel_id).copied().unwrap_or(false) =>
+        {
+            on_raw(header.log_time, data);
         }
         Record::Metadata(m) => on_meta(&m.name, &m.metadata),
         _ => {}

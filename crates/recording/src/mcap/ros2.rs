@@ -287,10 +287,7 @@ mod tests {
 
     fn header() -> Header {
         Header {
-            stamp: Time {
-                sec: 1,
-                nanosec: 2,
-            },
+            stamp: Time { sec: 1, nanosec: 2 },
             frame_id: "imu_17".into(),
         }
     }

@@ -169,6 +169,15 @@ fn opcode_name(op: u8) -> String {
     name.to_string()
 }
 
+/// Records whose loss loses recorded content (indexes, statistics and the footer can be rebuilt).
+fn carries_data(opcode: u8) -> bool {
+    matches!(
+        opcode,
+        op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::ATTACHMENT | op::METADATA | 0x80
+            ..=0xff
+    )
+}
+
 fn known_opcode(op: u8) -> bool {
     matches!(op, op::HEADER..=op::DATA_END | 0x80..=0xff)
 }
@@ -189,7 +198,10 @@ fn parse(opcode: u8, body: &[u8]) -> mcap::McapResult<Record<'_>> {
             let n2 = le_u32(body, 20usize.checked_add(n1)?)? as usize;
             let at = 24usize.checked_add(n1)?.checked_add(n2)?;
             let len = le_u64(body, at)?;
-            let end = (at as u64).checked_add(8)?.checked_add(len)?.checked_add(4)?;
+            let end = (at as u64)
+                .checked_add(8)?
+                .checked_add(len)?
+                .checked_add(4)?;
             (end <= body.len() as u64).then_some(())
         })();
         if sane.is_none() {
@@ -285,6 +297,8 @@ where
         }
         if remaining < RECORD_HEAD {
             s.truncated = true;
+            // Unknown record: in the data section it may have been a chunk.
+            s.data_lost |= section == Section::Data;
             s.push_issue(
                 Severity::Error,
                 Some(pos),
@@ -303,10 +317,7 @@ where
             s.push_issue(
                 Severity::Error,
                 Some(pos),
-                format!(
-                    "first record is {} instead of Header",
-                    opcode_name(opcode)
-                ),
+                format!("first record is {} instead of Header", opcode_name(opcode)),
             );
         }
         first = false;
@@ -314,7 +325,10 @@ where
             s.push_issue(
                 Severity::Error,
                 Some(pos),
-                format!("{}: the data here is not an MCAP record", opcode_name(opcode)),
+                format!(
+                    "{}: the data here is not an MCAP record",
+                    opcode_name(opcode)
+                ),
             );
             match resync(&mut r, pos + 1, file_len).map_err(io)? {
                 Some(next) => {
@@ -332,8 +346,25 @@ where
             }
         }
         if len > avail {
+            // Either the file was cut here, or the length field is damaged: a plausible chunk
+            // further on means damage, and the scan goes on from there.
+            if let Some(n) = resync(&mut r, pos + 1, file_len).map_err(io)? {
+                s.push_issue(
+                    Severity::Error,
+                    Some(pos),
+                    format!(
+                        "{} record declares {len} bytes, more than the {avail} left in the file",
+                        opcode_name(opcode)
+                    ),
+                );
+                skip_note(&mut s, pos, n);
+                pos = n;
+                r.seek(SeekFrom::Start(pos)).map_err(io)?;
+                continue;
+            }
+            r.seek(SeekFrom::Start(pos + RECORD_HEAD)).map_err(io)?;
             s.truncated = true;
-            s.data_lost |= section == Section::Data;
+            s.data_lost |= section == Section::Data && carries_data(opcode);
             if opcode == op::CHUNK {
                 let n = avail.min(RECORD_LIMIT);
                 read_body(&mut r, &mut body, n).map_err(io)?;
@@ -361,7 +392,7 @@ where
                 ),
             );
             s.chunks_bad += u64::from(opcode == op::CHUNK);
-            s.data_lost |= section == Section::Data;
+            s.data_lost |= section == Section::Data && carries_data(opcode);
             r.seek(SeekFrom::Start(next)).map_err(io)?;
             pos = next;
             continue;
@@ -435,7 +466,7 @@ where
                 _ => on_record(&rec, place),
             },
             Err(e) => {
-                s.data_lost |= section == Section::Data;
+                s.data_lost |= section == Section::Data && carries_data(opcode);
                 s.push_issue(
                     Severity::Error,
                     Some(pos),
@@ -488,12 +519,7 @@ fn read_body<R: Read>(r: &mut R, body: &mut Vec<u8>, n: u64) -> std::io::Result<
     r.read_exact(body)
 }
 
-fn end_magic<R: Read>(
-    r: &mut R,
-    at: u64,
-    file_len: u64,
-    s: &mut ScanStats,
-) -> std::io::Result<()> {
+fn end_magic<R: Read>(r: &mut R, at: u64, file_len: u64, s: &mut ScanStats) -> std::io::Result<()> {
     let mut m = [0u8; 8];
     let got = read_up_to(r, &mut m)?;
     if got == MAGIC.len() && m == MAGIC {
@@ -657,7 +683,10 @@ where
             s.push_issue(
                 Severity::Error,
                 Some(offset),
-                format!("chunk ({} compression) unreadable: {e}; {lost}", h.compression),
+                format!(
+                    "chunk ({} compression) unreadable: {e}; {lost}",
+                    h.compression
+                ),
             );
         }
     }

@@ -318,9 +318,7 @@ impl<W: Write + Seek> Recorder<W> {
         };
         let topic = device_topic(address, kind.leaf());
         let meta = BTreeMap::from([("device".to_string(), address.to_string())]);
-        let res = self
-            .writer()?
-            .add_channel(schema_id, &topic, "cdr", &meta);
+        let res = self.writer()?.add_channel(schema_id, &topic, "cdr", &meta);
         let id = res.map_err(|e| self.err(e))?;
         self.channels.insert((address, kind), id);
         Ok(id)
@@ -404,9 +402,9 @@ impl<W: Write + Seek> Recorder<W> {
                     .writer()?
                     .add_schema("microimu.LinkStats", "jsonschema", schema);
                 let sid = res.map_err(|e| self.err(e))?;
-                let res = self
-                    .writer()?
-                    .add_channel(sid, TOPIC_LINK_STATS, "json", &BTreeMap::new());
+                let res =
+                    self.writer()?
+                        .add_channel(sid, TOPIC_LINK_STATS, "json", &BTreeMap::new());
                 let id = res.map_err(|e| self.err(e))?;
                 self.stats_channel = Some(id);
                 id
@@ -487,7 +485,10 @@ impl<W: Write + Seek> Drop for Recorder<W> {
                 Ok(_) => {
                     let mut sink = w.into_inner();
                     if let Err(e) = sink.flush() {
-                        eprintln!("warning: {}: flushing MCAP failed: {e}", self.path.display());
+                        eprintln!(
+                            "warning: {}: flushing MCAP failed: {e}",
+                            self.path.display()
+                        );
                     }
                 }
                 Err(e) => eprintln!(

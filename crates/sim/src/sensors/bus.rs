@@ -25,7 +25,12 @@ pub struct SensorBus {
 impl SensorBus {
     /// Bus with the three devices.
     pub fn new(accel: Mma8451q, gyro: Itg3200, mag: Hmc6343) -> Self {
-        Self { accel, gyro, mag, transactions: 0 }
+        Self {
+            accel,
+            gyro,
+            mag,
+            transactions: 0,
+        }
     }
 
     /// Set the true physical input of all sensors.

@@ -47,7 +47,13 @@ pub struct DiodeSpread {
 
 impl Default for DiodeSpread {
     fn default() -> Self {
-        Self { code30: 2269.0, code85: 2650.0, code_sigma: 20.0, tlv_error_sigma: 2.0, noise_codes: 1.0 }
+        Self {
+            code30: 2269.0,
+            code85: 2650.0,
+            code_sigma: 20.0,
+            tlv_error_sigma: 2.0,
+            noise_codes: 1.0,
+        }
     }
 }
 
@@ -60,7 +66,13 @@ impl DiodeSpread {
         let code85 = self.code85 + shift + 0.25 * self.code_sigma * n();
         let cal_15t30 = quantise(code30 + self.tlv_error_sigma * n(), 0, 4095) as u16;
         let cal_15t85 = quantise(code85 + self.tlv_error_sigma * n(), 0, 4095) as u16;
-        DiodeParams { code30, code85, cal_15t30, cal_15t85, noise_codes: self.noise_codes }
+        DiodeParams {
+            code30,
+            code85,
+            cal_15t30,
+            cal_15t85,
+            noise_codes: self.noise_codes,
+        }
     }
 }
 
@@ -80,7 +92,12 @@ pub struct AdcNotEnabled;
 impl Cc430TempAdc {
     /// The unit's ADC.
     pub fn new(params: DiodeParams, rng: ChaCha8Rng) -> Self {
-        Self { params, rng, temp_c: 25.0, enabled: false }
+        Self {
+            params,
+            rng,
+            temp_c: 25.0,
+            enabled: false,
+        }
     }
 
     /// Set the true die temperature.
@@ -112,11 +129,15 @@ impl TemperatureAdc for Cc430TempAdc {
         if !self.enabled {
             return Err(AdcNotEnabled);
         }
-        let v = self.true_code(self.temp_c) + self.params.noise_codes * self.rng.sample::<f64, _>(StandardNormal);
+        let v = self.true_code(self.temp_c)
+            + self.params.noise_codes * self.rng.sample::<f64, _>(StandardNormal);
         Ok(quantise(v, 0, 4095) as u16)
     }
 
     fn calibration(&self) -> TempCalibration {
-        TempCalibration { cal_15t30: self.params.cal_15t30, cal_15t85: self.params.cal_15t85 }
+        TempCalibration {
+            cal_15t30: self.params.cal_15t30,
+            cal_15t85: self.params.cal_15t85,
+        }
     }
 }

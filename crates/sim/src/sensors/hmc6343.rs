@@ -47,7 +47,11 @@ pub struct MagErrors {
 impl MagErrors {
     /// A perfect magnetometer.
     pub fn ideal() -> Self {
-        Self { hard_iron_ut: [0.0; 3], soft_iron: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], noise_ut: 0.0 }
+        Self {
+            hard_iron_ut: [0.0; 3],
+            soft_iron: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            noise_ut: 0.0,
+        }
     }
 
     /// S_m as a matrix.
@@ -72,7 +76,12 @@ pub struct MagSpread {
 
 impl Default for MagSpread {
     fn default() -> Self {
-        Self { hard_iron_sigma_ut: 5.0, scale_sigma: 0.03, cross_sigma: 0.01, noise_ut: 0.2 }
+        Self {
+            hard_iron_sigma_ut: 5.0,
+            scale_sigma: 0.03,
+            cross_sigma: 0.01,
+            noise_ut: 0.2,
+        }
     }
 }
 
@@ -90,7 +99,11 @@ impl MagSpread {
             s[r][c] = v;
             s[c][r] = v;
         }
-        MagErrors { hard_iron_ut, soft_iron: s, noise_ut: self.noise_ut }
+        MagErrors {
+            hard_iron_ut,
+            soft_iron: s,
+            noise_ut: self.noise_ut,
+        }
     }
 }
 
@@ -197,9 +210,9 @@ impl Hmc6343 {
             }
             // accel/heading/tilt posts, run/standby/sleep/reset and calibration modes are
             // accepted; their answers are not modelled (the firmware does not use them)
-            [CMD_POST_ACCEL | CMD_POST_HEADING | 0x55 | 0x71..=0x76 | 0x7E | 0x7F | 0x82..=0x84] => {
-                self.post([0; 6], 6, 1e-3)
-            }
+            [
+                CMD_POST_ACCEL | CMD_POST_HEADING | 0x55 | 0x71..=0x76 | 0x7E | 0x7F | 0x82..=0x84,
+            ] => self.post([0; 6], 6, 1e-3),
             _ => return Err(NACK_DATA),
         }
         Ok(())
@@ -212,7 +225,11 @@ impl Hmc6343 {
             self.pending_len = 0;
         }
         for (i, b) in buf.iter_mut().enumerate() {
-            *b = if i < self.response_len { self.response[i] } else { 0 };
+            *b = if i < self.response_len {
+                self.response[i]
+            } else {
+                0
+            };
         }
     }
 }

@@ -52,7 +52,12 @@ pub struct Itg3200 {
 impl Itg3200 {
     /// A powered-up device for one unit read every `dt` seconds. `die_temp_error_c` is the unit's
     /// temperature-sensor offset (the datasheet allows ±1 °C linearity).
-    pub fn new(errors: InertialErrors, dt: f64, die_temp_error_c: f64, mut rng: ChaCha8Rng) -> Self {
+    pub fn new(
+        errors: InertialErrors,
+        dt: f64,
+        die_temp_error_c: f64,
+        mut rng: ChaCha8Rng,
+    ) -> Self {
         let noise = [0, 1, 2].map(|i| AxisNoiseState::new(&errors.noise[i], dt, &mut rng));
         let mut s = Self {
             regs: [0; NREG],

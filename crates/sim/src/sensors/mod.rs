@@ -61,8 +61,10 @@ impl core::fmt::Display for I2cError {
 
 impl std::error::Error for I2cError {}
 
-pub(crate) const NACK_ADDR: I2cError = I2cError(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
-pub(crate) const NACK_DATA: I2cError = I2cError(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data));
+pub(crate) const NACK_ADDR: I2cError =
+    I2cError(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address));
+pub(crate) const NACK_DATA: I2cError =
+    I2cError(ErrorKind::NoAcknowledge(NoAcknowledgeSource::Data));
 
 /// Round to the nearest integer code and clamp to `[lo, hi]` (saturation at full scale).
 #[inline]

@@ -1,0 +1,800 @@
+//! `basestation calibrate accel|gyro|mag|temp INPUT --out CAL.toml [--report REPORT.png]`: fits one
+//! sensor's error model (paper section IV-A) and creates or updates only that sensor's section of
+//! the calibration file (docs/calibration.md, docs/calibration-format.md).
+//!
+//! Nothing is written when the fit fails: the whole section is computed and validated first, and
+//! the file is replaced atomically (write to a temporary file in the same directory, then rename).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use calib::accel::{self, AccelOptions};
+use calib::detect::{self, DetectorOptions};
+use calib::file::{
+    CalibrationFile, Provenance, Table3, TempAxis, TempSection, TempSections, TriadSection, rows,
+};
+use calib::normfit::NormFit;
+use calib::{Loss, Triad, gyro, mag, temperature};
+use nalgebra::{Matrix3, Vector3};
+use recording::Recording;
+
+use super::calib_report as report;
+
+/// Which sensor to calibrate.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// Accelerometer, multi-position (static poses found automatically or from `pose`).
+    Accel,
+    /// Gyroscope: rotation table (`wx_ref…` columns) or imu_tk's pose-to-pose integration.
+    Gyro,
+    /// Magnetometer ellipsoid (rotation about all axes).
+    Mag,
+    /// Offset drift against temperature (climate chamber, static), for `--sensor`.
+    Temp,
+}
+
+/// Sensor of a temperature calibration.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TempSensor {
+    /// Gyroscope: the spline is the whole offset.
+    Gyro,
+    /// Accelerometer: the spline's change from the mean temperature (gravity stays in the output).
+    Accel,
+}
+
+/// Magnetometer criterion.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MagMethod {
+    /// L1 algebraic start (clarabel LP), geometric refinement, gross outliers set aside.
+    Robust,
+    /// Algebraic L1 only (linear program, clarabel).
+    L1,
+    /// The paper's algebraic least squares by SVD.
+    Svd,
+}
+
+/// Gyroscope method.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GyroMethod {
+    /// `table` when the recording has `wx_ref wy_ref wz_ref`, else `imu-tk`.
+    Auto,
+    /// Rotation table with the reference rate vector (full 3×3 S).
+    Table,
+    /// Rotation table with only |ω_ref| (paper eq. 8; S lower-triangular).
+    TableScalar,
+    /// Integrate between static poses, match the calibrated gravity direction (needs [accel]).
+    ImuTk,
+}
+
+/// Fit a sensor's error model and update its section of a calibration file.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Sensor to calibrate.
+    #[arg(value_enum)]
+    kind: Kind,
+    /// Recording (CSV; MCAP through the common loader).
+    input: PathBuf,
+    /// Calibration file to create or update (only this sensor's section changes).
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Report figure (PNG or SVG).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// For `temp`: which sensor's offset drift.
+    #[arg(long, value_enum)]
+    sensor: Option<TempSensor>,
+    /// Temperature column for `temp` and for removing the drift before `gyro`.
+    #[arg(long, default_value = "temp")]
+    temp_column: String,
+    /// Loss for accel and gyro fits: huber (default), cauchy, l2, or l1 (the paper's criterion).
+    #[arg(long, default_value = "huber", value_parser = ["huber", "cauchy", "l2", "l1"])]
+    loss: String,
+    /// Local gravity, m/s².
+    #[arg(long, default_value_t = accel::STANDARD_GRAVITY)]
+    gravity: f64,
+    /// Sensor full scale (m/s² or rad/s): samples within 0.5 % of it are refused as saturated.
+    #[arg(long)]
+    full_scale: Option<f64>,
+    /// Magnetometer criterion.
+    #[arg(long, value_enum, default_value = "robust")]
+    mag_method: MagMethod,
+    /// Scale the calibrated magnetometer to this field strength, µT (default: ‖M'‖ = 1).
+    #[arg(long)]
+    field_ut: Option<f64>,
+    /// Gyroscope method.
+    #[arg(long, value_enum, default_value = "auto")]
+    gyro_method: GyroMethod,
+    /// Static detector: window length, s.
+    #[arg(long, default_value_t = DetectorOptions::default().window_s)]
+    window: f64,
+    /// Static detector: threshold multiplier on the noise floor.
+    #[arg(long, default_value_t = DetectorOptions::default().k)]
+    threshold: f64,
+    /// Static detector: take the noise floor from the first S seconds (imu_tk's rule).
+    #[arg(long, value_name = "S")]
+    init_rest: Option<f64>,
+    /// Static detector: minimum pose duration, s.
+    #[arg(long, default_value_t = DetectorOptions::default().min_duration_s)]
+    min_pose: f64,
+}
+
+/// Runs `basestation calibrate`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let mut cal = match std::fs::read_to_string(&args.out) {
+        Ok(text) => CalibrationFile::parse(&text).with_context(|| {
+            format!(
+                "{}: existing calibration file is not readable; not touching it",
+                args.out.display()
+            )
+        })?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => CalibrationFile::default(),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", args.out.display())),
+    };
+    let rec = crate::input::load(&args.input)?;
+    if rec.is_empty() {
+        bail!("{}: recording has no samples", args.input.display());
+    }
+    let loss = Loss::parse(&args.loss).unwrap_or_default();
+    let prov = |items: usize, kind: &str| Provenance {
+        input: args.input.display().to_string(),
+        samples: rec.len(),
+        items,
+        items_kind: kind.to_string(),
+        created_utc: calib::file::rfc3339_utc(
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0),
+        ),
+        tool: format!("basestation {}", env!("CARGO_PKG_VERSION")),
+    };
+    let detector = DetectorOptions {
+        window_s: args.window,
+        k: args.threshold,
+        init_s: args.init_rest,
+        min_duration_s: args.min_pose,
+        ..Default::default()
+    };
+    let fig: Option<report::Report>;
+    let summary: String;
+    match args.kind {
+        Kind::Accel => {
+            let acc = triples(&rec, recording::columns::ACCEL, &args.input)?;
+            let rate = rate(&rec, &args.input)?;
+            let opt = AccelOptions {
+                gravity: args.gravity,
+                loss,
+                detector,
+                full_scale: args.full_scale,
+                ..Default::default()
+            };
+            let res = accel::calibrate(&acc, rate, rec.column(recording::columns::POSE), &opt)
+                .map_err(|e| lib_err(e, &args.input))?;
+            let sec = norm_section(
+                &res.fit,
+                "A = S (A' + B): A measured specific force, A' true, m/s²; S = diag(scale)·Nᵀ with N the \
+                 unit sensing-axis directions, upper-triangular (x axis = frame x, y axis in the frame's x–y plane); apply: A' = S⁻¹ A − B",
+                format!("multi-position norm fit ‖A'ᵢ‖ = g = {} m/s², {} loss, on static-pose means", args.gravity, loss.name()),
+                "m/s^2",
+                Table3 {
+                    metric: "RMS over static poses of ‖A_pose‖ − g (before: nominal scale; after: calibrated), eq. (11)".into(),
+                    unit: "m/s^2".into(),
+                    rms_before: res.fit.before.rms,
+                    rms_after: res.fit.after.rms,
+                },
+                prov(res.intervals.len(), "static poses"),
+            );
+            summary = format!(
+                "accel: {} static poses, norm error RMS {:.5} → {:.5} m/s² (leave-one-pose-out {:.5}), loss {}",
+                res.intervals.len(),
+                res.fit.before.rms,
+                res.fit.after.rms,
+                res.loo_rms,
+                loss.name()
+            );
+            warn_observability(&sec);
+            fig = Some(report::Report::Accel {
+                before: res.fit.residuals_before.clone(),
+                after: res.fit.residuals.clone(),
+            });
+            cal.accel = Some(sec);
+        }
+        Kind::Gyro => {
+            let mut g = triples(&rec, recording::columns::GYRO, &args.input)?;
+            let removed =
+                remove_temperature(&cal, &rec, &args.temp_column, &mut g, TempSensor::Gyro)?;
+            if let Some(fs) = args.full_scale {
+                check_full_scale(&g, fs, "gyroscope")?;
+            }
+            let has_ref = rec.has(&recording::columns::W_REF);
+            let method = match args.gyro_method {
+                GyroMethod::Auto if has_ref => GyroMethod::Table,
+                GyroMethod::Auto => GyroMethod::ImuTk,
+                m => m,
+            };
+            let note = if removed {
+                " after removing the [temp.gyro] drift"
+            } else {
+                ""
+            };
+            match method {
+                GyroMethod::Table | GyroMethod::TableScalar => {
+                    let r = triples(&rec, recording::columns::W_REF, &args.input)?;
+                    let rate = rate(&rec, &args.input)?;
+                    let segs =
+                        gyro::reference_segments(&r, (0.5 * rate) as usize, (0.1 * rate) as usize);
+                    let means: Vec<[f64; 3]> =
+                        segs.iter().map(|s| detect::interval_mean(&g, s)).collect();
+                    let refs: Vec<[f64; 3]> = segs.iter().map(|s| r[s.start]).collect();
+                    if method == GyroMethod::Table {
+                        let f = gyro::fit_table_vector(&means, &refs, loss)
+                            .map_err(|e| lib_err(e, &args.input))?;
+                        summary = format!(
+                            "gyro (table, reference vector): {} segments, component RMS {:.3} → {:.4} °/s",
+                            segs.len(),
+                            f.before.rms.to_degrees(),
+                            f.after.rms.to_degrees()
+                        );
+                        let sec = full_section(
+                            &f,
+                            format!(
+                                "rotation table, C·Ω̄ − B = ω_ref per segment{note}, {} loss",
+                                loss.name()
+                            ),
+                            Table3 {
+                                metric: "RMS over segments and axes of Ω − ω_ref, eq. (11)".into(),
+                                unit: "rad/s".into(),
+                                rms_before: f.before.rms,
+                                rms_after: f.after.rms,
+                            },
+                            prov(segs.len(), "rate segments"),
+                        );
+                        fig = Some(report::Report::GyroTable {
+                            reference: refs.iter().map(|v| Vector3::from(*v).norm()).collect(),
+                            before: f.per_item_before.clone(),
+                            after: f.per_item_after.clone(),
+                        });
+                        warn_observability(&sec);
+                        cal.gyro = Some(sec);
+                    } else {
+                        let rabs: Vec<f64> =
+                            refs.iter().map(|v| Vector3::from(*v).norm()).collect();
+                        let f = gyro::fit_table_scalar(&means, &rabs, loss)
+                            .map_err(|e| lib_err(e, &args.input))?;
+                        summary = format!(
+                            "gyro (table, scalar eq. 8): {} segments, norm error RMS {:.3} → {:.4} °/s",
+                            segs.len(),
+                            f.before.rms.to_degrees(),
+                            f.after.rms.to_degrees()
+                        );
+                        let sec = norm_section(
+                            &f,
+                            GYRO_MODEL_TRI,
+                            format!(
+                                "rotation table, ‖Ω'ᵢ‖ = |ω_ref| (paper eq. 8){note}, {} loss",
+                                loss.name()
+                            ),
+                            "rad/s",
+                            Table3 {
+                                metric: "RMS over segments of ‖Ω‖ − |ω_ref|, eq. (11)".into(),
+                                unit: "rad/s".into(),
+                                rms_before: f.before.rms,
+                                rms_after: f.after.rms,
+                            },
+                            prov(segs.len(), "rate segments"),
+                        );
+                        fig = Some(report::Report::GyroTable {
+                            reference: rabs,
+                            before: f.residuals_before.iter().map(|v| v.abs()).collect(),
+                            after: f.residuals.iter().map(|v| v.abs()).collect(),
+                        });
+                        warn_observability(&sec);
+                        cal.gyro = Some(sec);
+                    }
+                }
+                _ => {
+                    let Some(acc_sec) = &cal.accel else {
+                        bail!(
+                            "{}: the gyro calibration without a rotation table needs the accelerometer calibration: run `basestation calibrate accel {} --out {}` first",
+                            args.out.display(),
+                            args.input.display(),
+                            args.out.display()
+                        );
+                    };
+                    let acc = triples(&rec, recording::columns::ACCEL, &args.input)?;
+                    let t = rec.require(recording::columns::T)?;
+                    let rate = rate(&rec, &args.input)?;
+                    let intervals = match rec.column(recording::columns::POSE) {
+                        Some(p) => detect::pose_intervals(p, 1),
+                        None => detect::static_intervals(&acc, rate, &detector)
+                            .map_err(|e| lib_err(e, &args.input))?,
+                    };
+                    let tri = acc_sec.triad();
+                    let c = tri.correction().context("accelerometer S is singular")?;
+                    let acc_cal: Vec<[f64; 3]> = acc
+                        .iter()
+                        .map(|a| (c * Vector3::from(*a) - tri.b).into())
+                        .collect();
+                    let f = gyro::fit_imu_tk(&g, t, &acc_cal, &intervals, loss)
+                        .map_err(|e| lib_err(e, &args.input))?;
+                    summary = format!(
+                        "gyro (imu_tk, {} transitions): gravity-direction error RMS {:.2}° → {:.3}° (max {:.3}°)",
+                        f.per_item_after.len(),
+                        f.before.rms.to_degrees(),
+                        f.after.rms.to_degrees(),
+                        f.after.max_abs.to_degrees()
+                    );
+                    let sec = full_section(
+                        &f,
+                        format!(
+                            "integration between consecutive static poses matching the calibrated gravity direction (imu_tk){note}; bias = mean rate over the static poses; {} loss; gyro frame aligned to the accelerometer frame",
+                            loss.name()
+                        ),
+                        Table3 {
+                            metric: "RMS over transitions of the angle between the calibrated gravity direction after the transition and the one before rotated by the integrated gyro".into(),
+                            unit: "rad".into(),
+                            rms_before: f.before.rms,
+                            rms_after: f.after.rms,
+                        },
+                        prov(f.per_item_after.len(), "transitions"),
+                    );
+                    fig = Some(report::Report::GyroTransitions {
+                        before: f.per_item_before.clone(),
+                        after: f.per_item_after.clone(),
+                    });
+                    warn_observability(&sec);
+                    cal.gyro = Some(sec);
+                }
+            }
+        }
+        Kind::Mag => {
+            let m = present_triples(&rec, recording::columns::MAG, &args.input)?;
+            if let Some(fs) = args.full_scale {
+                check_full_scale(&m, fs, "magnetometer")?;
+            }
+            if let Some(f) = args.field_ut
+                && !(f.is_finite() && f > 0.0)
+            {
+                bail!("--field-ut must be a positive number of µT, got {f}");
+            }
+            let f = match args.mag_method {
+                MagMethod::Svd => mag::fit_svd(&m, args.field_ut),
+                MagMethod::L1 => mag::fit_l1(&m, args.field_ut),
+                MagMethod::Robust => mag::fit_robust(&m, args.field_ut),
+            }
+            .map_err(|e| lib_err(e, &args.input))?;
+            let unit = if args.field_ut.is_some() {
+                "uT"
+            } else {
+                "normalised (|M'| = 1)"
+            };
+            summary = format!(
+                "mag ({:?}{}): {} samples, norm spread std/mean {:.3} % → {:.3} %",
+                args.mag_method,
+                if f.constrained {
+                    ", definiteness constraint active"
+                } else {
+                    ""
+                },
+                f.n,
+                100.0 * f.spread_before,
+                100.0 * f.spread
+            );
+            let sec = TriadSection {
+                model: "M = S (M' + B): M measured field (file units), M' true field (norm 1, or field_ut µT); S⁻¹ symmetric positive definite (soft iron), B hard iron in output units; apply: M' = S⁻¹ M − B".into(),
+                method: match args.mag_method {
+                    MagMethod::Svd => "algebraic ellipsoid fit by SVD (paper eq. 10)".into(),
+                    MagMethod::Robust => format!(
+                        "L1 algebraic ellipsoid (linear program, clarabel){}, then geometric Huber and least-squares refinement of ‖S⁻¹M − B‖ = F; {} gross outliers (> {} robust sd) set aside",
+                        if f.constrained { " with M diagonally dominant" } else { "" },
+                        f.rejected,
+                        mag::OUTLIER_SIGMAS
+                    ),
+                    MagMethod::L1 => format!(
+                        "algebraic ellipsoid fit, L1 criterion (linear program, clarabel){}",
+                        if f.constrained { ", M diagonally dominant" } else { "" }
+                    ),
+                },
+                unit: unit.into(),
+                s: rows(&f.triad.s),
+                b: f.triad.b.into(),
+                s_std: rows(&f.s_std),
+                b_std: f.b_std.into(),
+                axis_scale: f.triad.axis_scales().into(),
+                nonorthogonality_rad: f.triad.nonorthogonality().into(),
+                field_ut: args.field_ut,
+                fixed: Vec::new(),
+                observability: Default::default(),
+                residuals: f.after,
+                table3: Table3 {
+                    metric: "RMS over samples of ‖M‖/F − 1 (before: F = mean raw norm; after: F = 1 or field_ut), eq. (11)".into(),
+                    unit: "1 (relative)".into(),
+                    rms_before: f.before.rms,
+                    rms_after: f.after.rms,
+                },
+                provenance: prov(f.n, "samples"),
+            };
+            let tri = f.triad;
+            let c = tri.correction().context("singular soft-iron matrix")?;
+            fig = Some(report::Report::Mag {
+                raw: m.clone(),
+                calibrated: m
+                    .iter()
+                    .map(|x| (c * Vector3::from(*x) - tri.b).into())
+                    .collect(),
+            });
+            cal.mag = Some(sec);
+        }
+        Kind::Temp => {
+            let Some(sensor) = args.sensor else {
+                bail!("`calibrate temp` needs --sensor gyro or --sensor accel");
+            };
+            let cols = match sensor {
+                TempSensor::Gyro => recording::columns::GYRO,
+                TempSensor::Accel => recording::columns::ACCEL,
+            };
+            let v = triples(&rec, cols, &args.input)?;
+            let t = rec.require(&args.temp_column)?;
+            if let Some(fs) = args.full_scale {
+                check_full_scale(&v, fs, "sensor")?;
+            }
+            let f = temperature::fit(t, &v, sensor == TempSensor::Accel)
+                .map_err(|e| lib_err(e, &args.input))?;
+            let unit = if sensor == TempSensor::Gyro {
+                "rad/s"
+            } else {
+                "m/s^2"
+            };
+            let ax = |a: &temperature::AxisFit| TempAxis {
+                knots_c: a.spline.interior.clone(),
+                coef: a.spline.coef.clone(),
+                cv_rms: a.cv_rms.clone(),
+                max_std_error: a.max_std_error,
+                residuals: a.after,
+            };
+            let comb = |g: &dyn Fn(&temperature::AxisFit) -> f64| {
+                (f.axes.iter().map(|a| g(a).powi(2)).sum::<f64>() / 3.0).sqrt()
+            };
+            let (before, after) = (comb(&|a| a.before.rms), comb(&|a| a.after.rms));
+            summary = format!(
+                "temp ({sensor:?}): {} samples over {:.1}–{:.1} °C, knots per axis {:?}, offset RMS {:.3e} → {:.3e} {unit}",
+                f.n,
+                f.t_min,
+                f.t_max,
+                f.axes
+                    .iter()
+                    .map(|a| a.spline.interior.len())
+                    .collect::<Vec<_>>(),
+                before,
+                after
+            );
+            let sec = TempSection {
+                model: match sensor {
+                    TempSensor::Gyro => "O(T) = B + C(T) (eq. 1): raw output at rest = f(T), a cubic B-spline per axis in sensor output units; apply: Ω ← Ω − f(T) before eq. (7) is inverted".into(),
+                    TempSensor::Accel => "C(T) (eq. 1): change of the raw output at rest with temperature, f(T) − f(reference_c), a cubic B-spline per axis; apply: A ← A − (f(T) − f(reference_c)) before eq. (2) is inverted".into(),
+                },
+                unit: unit.into(),
+                t_min_c: f.t_min,
+                t_max_c: f.t_max,
+                reference_c: f.reference_c,
+                outside_range: "clamp: below t_min_c the value at t_min_c is used, above t_max_c the value at t_max_c; apply warns with the number of clamped samples".into(),
+                x: ax(&f.axes[0]),
+                y: ax(&f.axes[1]),
+                z: ax(&f.axes[2]),
+                table3: Table3 {
+                    metric: "sample-weighted RMS over temperature bins and axes of the static output minus its reference (gyro: 0; accel: f(reference_c)), before and after subtracting the spline".into(),
+                    unit: unit.into(),
+                    rms_before: before,
+                    rms_after: after,
+                },
+                provenance: prov(f.bins.len(), "temperature bins"),
+            };
+            fig = Some(report::Report::Temp {
+                fit: Box::new(f),
+                unit: unit.to_string(),
+            });
+            let temp = cal.temp.get_or_insert_with(TempSections::default);
+            match sensor {
+                TempSensor::Gyro => temp.gyro = Some(sec),
+                TempSensor::Accel => temp.accel = Some(sec),
+            }
+        }
+    }
+    let text = cal.to_toml().context("refusing to write the calibration")?;
+    write_atomic(&args.out, text.as_bytes())?;
+    println!("{summary}");
+    println!("wrote {}", args.out.display());
+    if let (Some(path), Some(f)) = (&args.report, fig) {
+        report::save_report(&f, path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+const GYRO_MODEL_TRI: &str = "Ω = S (Ω' + B) (eq. 7): Ω measured rate after the temperature drift is removed, Ω' true, rad/s; S lower-triangular (norm criterion: x axis = frame x); apply: Ω' = S⁻¹ Ω − B";
+
+fn lib_err(e: calib::Error, input: &Path) -> anyhow::Error {
+    anyhow::anyhow!("{}: {e}", input.display())
+}
+
+fn rate(rec: &Recording, input: &Path) -> Result<f64> {
+    rec.rate_hz().with_context(|| {
+        format!(
+            "{}: no `# rate_hz=` metadata and no usable `t` column",
+            input.display()
+        )
+    })
+}
+
+/// Three columns as samples; an empty cell is an error naming the row.
+pub fn triples(rec: &Recording, names: [&str; 3], input: &Path) -> Result<Vec<[f64; 3]>> {
+    let [a, b, c] = rec.require3(names)?;
+    let v: Vec<[f64; 3]> = (0..a.len()).map(|i| [a[i], b[i], c[i]]).collect();
+    if let Some(i) = v.iter().position(|s| s.iter().any(|x| !x.is_finite())) {
+        bail!(
+            "{}: data row {} has an empty or non-finite {}/{}/{} value; calibration needs complete samples",
+            input.display(),
+            i + 1,
+            names[0],
+            names[1],
+            names[2]
+        );
+    }
+    Ok(v)
+}
+
+/// Three columns as samples, skipping rows where all three are empty ("no sample": the
+/// magnetometer runs at 10 Hz beside a 640 Hz IMU); a partly empty row is an error.
+pub fn present_triples(rec: &Recording, names: [&str; 3], input: &Path) -> Result<Vec<[f64; 3]>> {
+    let [a, b, c] = rec.require3(names)?;
+    let mut v = Vec::new();
+    for i in 0..a.len() {
+        let s = [a[i], b[i], c[i]];
+        match s.iter().filter(|x| x.is_nan()).count() {
+            0 => v.push(s),
+            3 => {}
+            _ => bail!(
+                "{}: data row {} has only some of {}/{}/{}; a sample needs all three or none",
+                input.display(),
+                i + 1,
+                names[0],
+                names[1],
+                names[2]
+            ),
+        }
+    }
+    Ok(v)
+}
+
+fn check_full_scale(v: &[[f64; 3]], fs: f64, what: &str) -> Result<()> {
+    let lim = 0.995 * fs;
+    if let Some(i) = v.iter().position(|s| s.iter().any(|x| x.abs() >= lim)) {
+        bail!(
+            "saturated {what} at data row {} (|value| ≥ {lim:.4}, full scale {fs}); re-record within range",
+            i + 1
+        );
+    }
+    Ok(())
+}
+
+/// Subtracts the stored temperature drift; returns whether it did.
+fn remove_temperature(
+    cal: &CalibrationFile,
+    rec: &Recording,
+    column: &str,
+    v: &mut [[f64; 3]],
+    sensor: TempSensor,
+) -> Result<bool> {
+    let sec = match sensor {
+        TempSensor::Gyro => cal.temp.as_ref().and_then(|t| t.gyro.as_ref()),
+        TempSensor::Accel => cal.temp.as_ref().and_then(|t| t.accel.as_ref()),
+    };
+    let (Some(sec), Some(t)) = (sec, rec.column(column)) else {
+        return Ok(false);
+    };
+    let clamped = super::apply::subtract_drift(sec, t, v);
+    if clamped > 0 {
+        eprintln!(
+            "warning: {clamped} samples outside the calibrated temperature range {:.1}–{:.1} °C (drift clamped)",
+            sec.t_min_c, sec.t_max_c
+        );
+    }
+    Ok(true)
+}
+
+fn warn_observability(sec: &TriadSection) {
+    if !sec.fixed.is_empty() {
+        eprintln!(
+            "warning: the data cannot determine {}; held at nominal (add poses/segments that excite them)",
+            sec.fixed.join(", ")
+        );
+    }
+    if !sec.observability.poorly_conditioned.is_empty() {
+        eprintln!(
+            "warning: poorly determined: {}",
+            sec.observability.poorly_conditioned.join(", ")
+        );
+    }
+}
+
+fn norm_section(
+    f: &NormFit,
+    model: &str,
+    method: String,
+    unit: &str,
+    table3: Table3,
+    provenance: Provenance,
+) -> TriadSection {
+    triad_section(
+        &f.triad,
+        &f.s_std,
+        &f.b_std,
+        model.into(),
+        method,
+        unit,
+        f.fixed.clone(),
+        f.observability.clone(),
+        f.after,
+        table3,
+        provenance,
+    )
+}
+
+fn full_section(
+    f: &gyro::FullFit,
+    method: String,
+    table3: Table3,
+    provenance: Provenance,
+) -> TriadSection {
+    triad_section(
+        &f.triad,
+        &f.s_std,
+        &f.b_std,
+        "Ω = S (Ω' + B) (eq. 7): Ω measured rate after the temperature drift is removed, Ω' true, rad/s; S full 3×3 (scale, misalignment and the rotation into the reference frame); apply: Ω' = S⁻¹ Ω − B".into(),
+        method,
+        "rad/s",
+        f.fixed.clone(),
+        f.observability.clone(),
+        f.after,
+        table3,
+        provenance,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn triad_section(
+    t: &Triad,
+    s_std: &Matrix3<f64>,
+    b_std: &Vector3<f64>,
+    model: String,
+    method: String,
+    unit: &str,
+    fixed: Vec<String>,
+    observability: calib::observability::Observability,
+    residuals: calib::stats::ResidualStats,
+    table3: Table3,
+    provenance: Provenance,
+) -> TriadSection {
+    TriadSection {
+        model,
+        method,
+        unit: unit.into(),
+        s: rows(&t.s),
+        b: t.b.into(),
+        s_std: rows(s_std),
+        b_std: (*b_std).into(),
+        axis_scale: t.axis_scales().into(),
+        nonorthogonality_rad: t.nonorthogonality().into(),
+        field_ut: None,
+        fixed,
+        observability,
+        residuals,
+        table3,
+        provenance,
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same directory and a rename, so a
+/// failure never leaves a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn args(v: &[&str]) -> Args {
+        let mut all = vec!["calibrate"];
+        all.extend_from_slice(v);
+        Cli::parse_from(all).args
+    }
+
+    const MAG: &str = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../calib/tests/data/mag_icm20948.csv"
+    );
+
+    #[test]
+    fn mag_then_apply_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let cal = dir.path().join("cal.toml");
+        let cal_s = cal.to_str().unwrap();
+        run(args(&["mag", MAG, "--out", cal_s, "--field-ut", "49.9"])).unwrap();
+        let f = CalibrationFile::parse(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+        let m = f.mag.as_ref().unwrap();
+        assert!(m.table3.rms_after < 0.1 * m.table3.rms_before);
+        assert!(m.triad().s.determinant() > 0.0);
+        // A second sensor's run keeps the [mag] section.
+        let out = dir.path().join("out.csv");
+        super::super::apply::run(super::super::apply::Args {
+            cal: cal.clone(),
+            input: MAG.into(),
+            out: out.clone(),
+            temp_column: "temp".into(),
+        })
+        .unwrap();
+        let rec = crate::input::load(&out).unwrap();
+        let [x, y, z] = rec.require3(recording::columns::MAG).unwrap();
+        let n: Vec<f64> = (0..x.len())
+            .map(|i| (x[i] * x[i] + y[i] * y[i] + z[i] * z[i]).sqrt())
+            .collect();
+        let mean = n.iter().sum::<f64>() / n.len() as f64;
+        assert!((mean - 49.9).abs() < 0.2, "mean corrected field {mean} µT");
+        assert_eq!(rec.meta("mag_unit"), Some("uT"));
+    }
+
+    #[test]
+    fn bad_input_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let cal = dir.path().join("cal.toml");
+        let cal_s = cal.to_str().unwrap();
+        // Planar magnetometer data: rotation about z only.
+        let planar = dir.path().join("planar.csv");
+        let mut text = String::from("mx,my,mz\n");
+        for i in 0..100 {
+            let a = i as f64 * 0.07;
+            text += &format!("{},{},20\n", 40.0 * a.cos(), 40.0 * a.sin());
+        }
+        std::fs::write(&planar, text).unwrap();
+        let e = run(args(&["mag", planar.to_str().unwrap(), "--out", cal_s])).unwrap_err();
+        assert!(format!("{e:#}").contains("plane"), "{e:#}");
+        assert!(!cal.exists());
+        // Missing columns.
+        let e = run(args(&["accel", MAG, "--out", cal_s])).unwrap_err();
+        assert!(format!("{e:#}").contains("ax"), "{e:#}");
+        // An empty cell in a used column.
+        let holes = dir.path().join("holes.csv");
+        std::fs::write(&holes, "mx,my,mz\n1,2,3\n4,,6\n").unwrap();
+        let e = run(args(&["mag", holes.to_str().unwrap(), "--out", cal_s])).unwrap_err();
+        assert!(format!("{e:#}").contains("row 2"), "{e:#}");
+        // gyro without a table and without [accel].
+        let e = run(args(&["gyro", MAG, "--out", cal_s])).unwrap_err();
+        assert!(!format!("{e:#}").is_empty());
+        assert!(!cal.exists());
+        // A file that is not a calibration is never overwritten.
+        std::fs::write(&cal, "hello = 1\n").unwrap();
+        assert!(run(args(&["mag", MAG, "--out", cal_s])).is_err());
+        assert_eq!(std::fs::read_to_string(&cal).unwrap(), "hello = 1\n");
+    }
+}

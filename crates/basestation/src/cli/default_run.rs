@@ -1,0 +1,290 @@
+//! The no-argument run (`cargo run --release`): the paper's experiment end to end on the
+//! built-in device model, through the same byte path a serial receiver uses.
+//!
+//! 1. Calibration: the model's cube and mag-rotation experiments are simulated, decoded and fed
+//!    to `calibrate accel`, `calibrate gyro` (imu_tk method on the cube poses) and
+//!    `calibrate mag`, giving `out/calibration.toml`.
+//! 2. The walk (three round trips, ~60 m) streams through a lossy radio channel with bit errors
+//!    into the daemon: pipeline, MCAP recording, sample collection.
+//! 3. ZUPT tracking with the calibration, and the error against the ground truth.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use nalgebra::Vector3;
+use recording::mcap::SessionInfo;
+use recording::{ReadOptions, Recording};
+
+use crate::daemon::feed::Feed;
+use crate::daemon::simsource::{self, SimOptions};
+use crate::daemon::station::Station;
+
+/// Channel settings of the default walk: 1 % independent loss, Gilbert–Elliott bursts and a
+/// bit-error rate that corrupts about 1 % of packets (rejected by the radio CRC).
+const WALK_CHANNEL: [&str; 5] = [
+    "channel.loss=0.01",
+    "channel.ge_p_good_bad=0.002",
+    "channel.ge_p_bad_good=0.25",
+    "channel.ge_loss_bad=0.8",
+    "channel.ber=2e-5",
+];
+
+#[derive(Parser)]
+struct Calibrate {
+    #[command(flatten)]
+    args: super::calibrate::Args,
+}
+
+#[derive(Parser)]
+struct Track {
+    #[command(flatten)]
+    args: super::track::Args,
+}
+
+fn simulate_to_csv(scenario: &str, path: &Path) -> Result<()> {
+    let exp = simsource::experiment(scenario, &[])?;
+    let (_, bytes) = exp
+        .run(Vec::new(), |_, _| {})
+        .with_context(|| format!("simulating {scenario}"))?;
+    let (rec, _) = pipeline::decode_to_recording(&bytes, None);
+    rec.write_csv(path)?;
+    Ok(())
+}
+
+fn calibrate(args: &[&str]) -> Result<()> {
+    let mut argv = vec!["calibrate"];
+    argv.extend_from_slice(args);
+    let c = Calibrate::try_parse_from(argv)?;
+    super::calibrate::run(c.args)?;
+    Ok(())
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// `basestation` with no arguments.
+pub fn run() -> Result<ExitCode> {
+    let out = PathBuf::from("out");
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    println!(
+        "microimu {}: the paper's experiment on the built-in device model (files in {}/)",
+        env!("CARGO_PKG_VERSION"),
+        out.display()
+    );
+
+    println!("\n[1/3] calibration runs on the model (cube, mag-rotation)");
+    let cube = out.join("cal_cube.csv");
+    let magr = out.join("cal_mag_rotation.csv");
+    let cal = out.join("calibration.toml");
+    let _ = std::fs::remove_file(&cal);
+    simulate_to_csv("cube", &cube)?;
+    simulate_to_csv("mag-rotation", &magr)?;
+    calibrate(&["accel", &s(&cube), "--out", &s(&cal)])?;
+    calibrate(&[
+        "gyro",
+        &s(&cube),
+        "--out",
+        &s(&cal),
+        "--gyro-method",
+        "imu-tk",
+    ])?;
+    calibrate(&["mag", &s(&magr), "--out", &s(&cal)])?;
+    let cal_text =
+        std::fs::read_to_string(&cal).with_context(|| format!("reading {}", cal.display()))?;
+
+    println!("\n[2/3] the walk through the radio link into the daemon");
+    let mcap = out.join("walk.mcap");
+    let session = SessionInfo::now(
+        concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
+        "sim:walk (default run)",
+    );
+    let station = Station::new(
+        Some(mcap.clone()),
+        &session,
+        true,
+        Some((&cal_text, &s(&cal))),
+    )?;
+    let (feed, rx) = Feed::new(4096, super::run::stop_flag());
+    let sets: Vec<String> = WALK_CHANNEL.iter().map(|s| s.to_string()).collect();
+    let sim = simsource::spawn_with(
+        feed.clone(),
+        "walk",
+        &sets,
+        SimOptions {
+            realtime: false,
+            keep_truth: true,
+            progress: true,
+        },
+    )?;
+    let result = sim.result.clone();
+    let outcome = super::run::run_with(feed, rx, vec![sim.thread], station, None, true)?;
+    let simres = result
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .clone();
+    if let Some(e) = &simres.error {
+        bail!("the device model failed: {e}");
+    }
+    let Some(stats) = simres.stats else {
+        bail!("the device model did not finish");
+    };
+
+    // The one device's samples, with the true position at each sample beside them.
+    let Some(&(stream, dev)) = outcome.station.collected.keys().next() else {
+        bail!("no samples arrived");
+    };
+    let (streams, mut station) = (outcome.streams, outcome.station);
+    let dstats = streams
+        .get(&stream)
+        .and_then(|st| st.pipeline.device(dev))
+        .cloned()
+        .unwrap_or_default();
+    let collected = station
+        .collected
+        .remove(&(stream, dev))
+        .context("collected samples vanished")?;
+    let pipe = &streams.get(&stream).context("stream vanished")?.pipeline;
+    let mut rec = collected.builder.finish(pipe);
+    add_truth(
+        &mut rec,
+        &simres.truth,
+        dstats.first_index.unwrap_or(0),
+        dstats.sample_period_s,
+    )?;
+    let walk_csv = out.join("walk.csv");
+    rec.write_csv(&walk_csv)?;
+
+    println!("\n[3/3] ZUPT tracking (error-state EKF, calibrated)");
+    let traj = out.join("trajectory.csv");
+    let plot = out.join("trajectory.png");
+    let t = Track::try_parse_from([
+        "track",
+        &s(&walk_csv),
+        "--calibration",
+        &s(&cal),
+        "--out",
+        &s(&traj),
+        "--plot",
+        &s(&plot),
+    ])?;
+    super::track::run(t.args)?;
+    let metrics = trajectory_error(&traj, &walk_csv)?;
+
+    println!("\n== summary ==");
+    let ch = stats.channel;
+    let rx = stats.receiver;
+    println!(
+        "radio: {} packets sent, {} lost on the air, {} corrupted (bit errors); receiver rejected {} for a bad CRC, {} for bad format, forwarded {}",
+        ch.sent, ch.lost, ch.corrupted, rx.crc_failures, rx.format_failures, rx.forwarded
+    );
+    let expected_lost = ch.lost + rx.crc_failures + rx.format_failures;
+    let decoder_dropped = st_decoder_dropped(&streams);
+    println!(
+        "daemon: {} packets missing by sequence number (expected {} = lost + rejected: {}), {} USB frames dropped by the decoder",
+        dstats.packets_lost,
+        expected_lost,
+        if dstats.packets_lost == expected_lost {
+            "match"
+        } else {
+            "MISMATCH"
+        },
+        decoder_dropped
+    );
+    let dur = dstats
+        .last_index
+        .unwrap_or(0)
+        .saturating_sub(dstats.first_index.unwrap_or(0))
+        + 1;
+    println!(
+        "samples: {} of {} sent ({} missing in {} gaps, kept as gaps), {:.1} s at {:.0} Hz, clock drift {}",
+        dstats.samples,
+        stats.samples,
+        dstats.samples_missing,
+        dstats.gaps,
+        dur as f64 * dstats.sample_period_s,
+        1.0 / dstats.sample_period_s,
+        dstats
+            .drift_ppm
+            .map_or("n/a".into(), |p| format!("{p:+.1} ppm vs receiver"))
+    );
+    if let Some(m) = metrics {
+        println!(
+            "trajectory: position error std at 4 Hz {:.3} m (paper Fig. 35: 0.45 m), final error {:.3} m over {:.1} m walked, ARMSE-2D {:.3} m",
+            m.error_std_4hz, m.final_error_2d, m.path_length_2d, m.armse_2d
+        );
+    }
+    println!("files:");
+    for (what, p) in [
+        ("recording (MCAP)", &mcap),
+        ("decoded walk (CSV)", &walk_csv),
+        ("calibration", &cal),
+        ("trajectory (CSV)", &traj),
+        ("trajectory plot", &plot),
+    ] {
+        println!("  {what}: {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn st_decoder_dropped(
+    streams: &std::collections::BTreeMap<u32, crate::daemon::engine::StreamState>,
+) -> u64 {
+    streams
+        .values()
+        .map(|s| s.pipeline.stats().decoder.frames_dropped())
+        .sum()
+}
+
+/// Adds the true position (`x y z`) of each row's sample to `rec`.
+fn add_truth(
+    rec: &mut Recording,
+    truth: &[simsource::TruthPoint],
+    first_index: u64,
+    period: f64,
+) -> Result<()> {
+    let t = rec.require("t")?.to_vec();
+    let mut cols = [
+        Vec::with_capacity(t.len()),
+        Vec::with_capacity(t.len()),
+        Vec::with_capacity(t.len()),
+    ];
+    for ti in &t {
+        let k = (ti / period).round() as u64 + first_index;
+        let p = truth
+            .get(k as usize)
+            .filter(|p| p.k == k)
+            .or_else(|| truth.iter().find(|p| p.k == k))
+            .map_or(Vector3::repeat(f64::NAN), |p| p.pos);
+        for (c, v) in cols.iter_mut().zip(p.iter()) {
+            c.push(*v);
+        }
+    }
+    let [x, y, z] = cols;
+    rec.push_column("x", x)?;
+    rec.push_column("y", y)?;
+    rec.push_column("z", z)?;
+    Ok(())
+}
+
+/// Error of the trajectory file against the reference columns of the walk file.
+fn trajectory_error(traj: &Path, walk: &Path) -> Result<Option<ekf::metrics::Metrics>> {
+    let tr = Recording::read_csv(traj, &ReadOptions::default())?;
+    let wk = Recording::read_csv(walk, &ReadOptions::default())?;
+    let v3 = |r: &Recording, n: [&str; 3]| -> Result<Vec<Vector3<f64>>> {
+        let [a, b, c] = r.require3(n)?;
+        Ok((0..a.len())
+            .map(|i| Vector3::new(a[i], b[i], c[i]))
+            .collect())
+    };
+    let est = v3(&tr, ["x", "y", "z"])?;
+    let vel = v3(&tr, ["vx", "vy", "vz"])?;
+    let reference = v3(&wk, ["x", "y", "z"])?;
+    let t = tr.require("t")?;
+    if reference.iter().any(|p| !p.iter().all(|v| v.is_finite())) || est.len() != reference.len() {
+        return Ok(None);
+    }
+    Ok(Some(ekf::metrics::evaluate(t, &est, &vel, &reference)?))
+}

@@ -1,0 +1,239 @@
+//! `basestation run`: the daemon. Reads sources, decodes, records, collects, summarises.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use recording::mcap::SessionInfo;
+
+use crate::daemon::engine::{Engine, StreamState};
+use crate::daemon::feed::Feed;
+use crate::daemon::source::SourceSpec;
+use crate::daemon::station::Station;
+use crate::daemon::{net, replay, serial};
+
+/// Arguments of `basestation run`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Byte source, repeatable: serial:/dev/ttyACM0[,BAUD], tcp:HOST:PORT,
+    /// tcp-listen:[ADDR:]PORT, udp:[ADDR:]PORT, file:REC.bin|REC.mcap, sim:SCENARIO[,key=value…].
+    #[arg(long = "source", required = true)]
+    pub sources: Vec<SourceSpec>,
+    /// Record everything (raw USB bytes and decoded samples) to this MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Write each device's decoded samples as CSV into this directory at the end.
+    #[arg(long)]
+    pub csv_dir: Option<PathBuf>,
+    /// Stop after this many seconds of host time (live sources run until Ctrl-C otherwise).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Print no notices while running (the summary is still printed).
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// What a finished run produced.
+pub struct RunOutcome {
+    /// Streams with their pipelines (counters).
+    pub streams: std::collections::BTreeMap<u32, StreamState>,
+    /// The station sink (recording path, collected samples, link counters).
+    pub station: Station,
+    /// Bytes live sources had to drop because processing fell behind.
+    pub dropped_bytes: u64,
+    /// Notices shown during the run.
+    pub notices: Vec<String>,
+}
+
+/// Installs Ctrl-C / SIGTERM handling once; the flag asks every reader to stop.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        // Without a handler Ctrl-C would kill the process before the recording is finished;
+        // if installing fails the run still works, it just cannot finish cleanly on a signal.
+        if let Err(e) = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)) {
+            eprintln!("basestation: warning: cannot handle Ctrl-C ({e}); recordings may be left unfinished");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// Starts the reader threads of `sources`.
+pub fn spawn_sources(
+    feed: &Feed,
+    sources: &[SourceSpec],
+) -> Result<Vec<std::thread::JoinHandle<()>>> {
+    let mut handles = Vec::new();
+    for spec in sources {
+        let f = feed.clone();
+        let h = match spec.clone() {
+            SourceSpec::Serial { path, baud } => {
+                std::thread::spawn(move || serial::run(f, path, baud))
+            }
+            SourceSpec::TcpConnect(addr) => std::thread::spawn(move || net::connect(f, addr)),
+            SourceSpec::TcpListen(addr) => std::thread::spawn(move || net::listen(f, addr)),
+            SourceSpec::Udp(addr) => std::thread::spawn(move || net::udp(f, addr)),
+            SourceSpec::File(path) => {
+                if !path.exists() {
+                    bail!("source file:{}: no such file", path.display());
+                }
+                std::thread::spawn(move || replay::run(f, &path))
+            }
+            SourceSpec::Sim { scenario, sets } => {
+                let h = crate::daemon::simsource::spawn(f, &scenario, &sets)?;
+                h.thread
+            }
+        };
+        handles.push(h);
+    }
+    Ok(handles)
+}
+
+/// Runs the daemon with `station` as its sink until the sources end, the duration passes or
+/// the user stops it.
+pub fn run_sources(
+    sources: &[SourceSpec],
+    station: Station,
+    duration: Option<f64>,
+    quiet: bool,
+) -> Result<RunOutcome> {
+    let (feed, rx) = Feed::new(4096, stop_flag());
+    let handles = spawn_sources(&feed, sources)?;
+    run_with(feed, rx, handles, station, duration, quiet)
+}
+
+/// Runs the processing loop over readers already started on `feed`.
+pub fn run_with(
+    feed: Feed,
+    rx: crossbeam_channel::Receiver<crate::daemon::feed::Input>,
+    handles: Vec<std::thread::JoinHandle<()>>,
+    station: Station,
+    duration: Option<f64>,
+    quiet: bool,
+) -> Result<RunOutcome> {
+    let stop = stop_flag();
+    let clock = feed.clock();
+    let dropped = feed.dropped_bytes.clone();
+    drop(feed);
+    let mut engine = Engine::new(station);
+    engine.print_notices = !quiet;
+    let stop2 = stop.clone();
+    let clock2 = clock.clone();
+    engine.run(&rx, clock, move || {
+        if duration.is_some_and(|d| clock2() >= d) {
+            stop2.store(true, Ordering::SeqCst);
+        }
+        !stop2.load(Ordering::SeqCst)
+    });
+    stop.store(true, Ordering::SeqCst);
+    // Readers see the stop flag within their read timeouts. A replaying reader may be blocked
+    // on a full queue, so keep draining (and processing: it was received) until all have ended.
+    while handles.iter().any(|h| !h.is_finished()) {
+        if let Ok(input) = rx.recv_timeout(std::time::Duration::from_millis(20)) {
+            engine.handle(input);
+        }
+    }
+    for h in handles {
+        let _ = h.join();
+    }
+    while let Ok(input) = rx.try_recv() {
+        engine.handle(input);
+    }
+    let (streams, station, notices) = engine.finish();
+    Ok(RunOutcome {
+        streams,
+        station,
+        dropped_bytes: dropped.load(Ordering::Relaxed),
+        notices,
+    })
+}
+
+/// Prints the link part of the summary.
+pub fn print_link_summary(out: &RunOutcome) {
+    println!("streams:");
+    for st in out.streams.values() {
+        let p = &st.pipeline;
+        let d = &p.stats().decoder;
+        println!(
+            "  {}: {} bytes, {} frames ok, {} frames dropped by the decoder",
+            st.label,
+            d.bytes_received,
+            d.frames_ok,
+            d.frames_dropped()
+        );
+        if let Some(r) = p.stats().receiver {
+            println!(
+                "    receiver: {} packets forwarded, {} rejected for a bad radio CRC, {} bad format, {} FIFO overflows",
+                r.packets_forwarded,
+                r.radio_crc_failures,
+                r.radio_format_failures,
+                r.rx_fifo_overflows
+            );
+        }
+        for dev in p.devices() {
+            let dur = dev
+                .first_index
+                .zip(dev.last_index)
+                .map_or(0.0, |(a, b)| (b - a + 1) as f64 * dev.sample_period_s);
+            println!(
+                "    device {}: {} samples ({:.1} s), {} missing in {} gaps, {} packets lost, {} duplicates, clock drift {}",
+                dev.address,
+                dev.samples,
+                dur,
+                dev.samples_missing,
+                dev.gaps,
+                dev.packets_lost,
+                dev.duplicates,
+                dev.drift_ppm
+                    .map_or("n/a".into(), |p| format!("{p:+.1} ppm")),
+            );
+        }
+    }
+    if out.dropped_bytes > 0 {
+        println!(
+            "  WARNING: {} bytes dropped inside the daemon (processing fell behind)",
+            out.dropped_bytes
+        );
+    }
+}
+
+/// `basestation run`.
+pub fn run(args: Args) -> Result<ExitCode> {
+    let label = args
+        .sources
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(" ");
+    let session = SessionInfo::now(
+        concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
+        label,
+    );
+    let station = Station::new(args.record.clone(), &session, args.csv_dir.is_some(), None)?;
+    let out = run_sources(&args.sources, station, args.duration, args.quiet)?;
+    print_link_summary(&out);
+    if let Some(dir) = &args.csv_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for ((stream, dev), c) in out.station.collected {
+            let p = out.streams.get(&stream).map(|s| &s.pipeline);
+            if let Some(p) = p {
+                let path = dir.join(format!("stream{stream}-device{dev}.csv"));
+                c.builder.finish(p).write_csv(&path)?;
+                println!("wrote {}", path.display());
+            }
+        }
+    }
+    if let Some(p) = &out.station.record_path {
+        println!(
+            "recording: {} ({} messages)",
+            p.display(),
+            out.station.recorded_messages
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

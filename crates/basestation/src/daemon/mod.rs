@@ -1,0 +1,14 @@
+//! The base-station daemon: sources → bounded queue → per-stream pipelines → sinks.
+//!
+//! Reader threads (one per source, one per accepted connection) only read and hand bytes over;
+//! one processing thread decodes, records and collects. Live sources never block on a full
+//! queue (they drop and count), replayed and simulated sources wait (no loss).
+
+pub mod engine;
+pub mod feed;
+pub mod net;
+pub mod replay;
+pub mod serial;
+pub mod simsource;
+pub mod source;
+pub mod station;

@@ -1,0 +1,213 @@
+//! `sim:SCENARIO`: the firmware model, its radio channel and receiver, as a byte source.
+
+use std::io::Write;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow};
+use nalgebra::{UnitQuaternion, Vector3};
+use sim::run::RunStats;
+use sim::scenario::{Experiment, ScenarioFile};
+
+use super::feed::{Feed, StreamId};
+
+/// Bytes handed over per chunk (about 60 USB frames, ~0.4 s of data at 640 Hz).
+const CHUNK: usize = 4096;
+
+/// One ground-truth sample kept for the summary's error figures.
+#[derive(Debug, Clone, Copy)]
+pub struct TruthPoint {
+    /// Device sample index k.
+    pub k: u64,
+    /// True time, s.
+    pub t: f64,
+    /// True position, m, navigation frame.
+    pub pos: Vector3<f64>,
+    /// True velocity, m/s.
+    pub vel: Vector3<f64>,
+    /// True attitude, body to navigation.
+    pub q_nb: UnitQuaternion<f64>,
+}
+
+/// What a finished simulated source reports.
+#[derive(Debug, Clone, Default)]
+pub struct SimResult {
+    /// What the device sent and the channel and receiver did (injected losses, corruptions).
+    pub stats: Option<RunStats>,
+    /// Ground truth at every sample (up to [`MAX_TRUTH`]).
+    pub truth: Vec<TruthPoint>,
+    /// Error, if the model failed.
+    pub error: Option<String>,
+    /// Scenario duration, s.
+    pub duration_s: f64,
+}
+
+/// Most truth points kept (an hour and a half at 640 Hz).
+pub const MAX_TRUTH: usize = 3_500_000;
+
+/// A running simulated source.
+pub struct SimHandle {
+    /// Its reader thread.
+    pub thread: std::thread::JoinHandle<()>,
+    /// Filled in when the thread ends.
+    pub result: Arc<Mutex<SimResult>>,
+}
+
+/// Resolves a scenario name (built-in) or a TOML file path, with `key=value` overrides.
+pub fn experiment(scenario: &str, sets: &[String]) -> Result<Experiment> {
+    let (text, name) = match sim::scenario::builtin(scenario) {
+        Some(t) => (t.to_string(), scenario.to_string()),
+        None if scenario.ends_with(".toml") => (
+            std::fs::read_to_string(scenario)
+                .with_context(|| format!("reading scenario {scenario}"))?,
+            scenario.to_string(),
+        ),
+        None => {
+            let known: Vec<&str> = sim::scenario::BUILTIN.iter().map(|(n, _)| *n).collect();
+            return Err(anyhow!(
+                "unknown scenario {scenario:?}; built-in: {} (or a .toml file)",
+                known.join(", ")
+            ));
+        }
+    };
+    let file = ScenarioFile::resolve(&text, &name, sets)?;
+    Ok(Experiment::new(file, &name)?)
+}
+
+/// Hands the receiver's USB bytes to the feed, paced to real time when asked.
+struct FeedWriter {
+    feed: Feed,
+    stream: StreamId,
+    sim_time: Arc<AtomicU64>,
+    buf: Vec<u8>,
+    realtime: Option<Instant>,
+}
+
+impl FeedWriter {
+    fn send(&mut self) -> std::io::Result<()> {
+        if self.buf.is_empty() {
+            return Ok(());
+        }
+        let t = f64::from_bits(self.sim_time.load(Ordering::Relaxed));
+        if let Some(start) = self.realtime {
+            let ahead = t - start.elapsed().as_secs_f64();
+            if ahead > 0.0 {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+            }
+        }
+        let data = std::mem::replace(&mut self.buf, Vec::with_capacity(CHUNK + 128));
+        if self.feed.stopping() || !self.feed.replay(self.stream, t, data) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::Interrupted,
+                "daemon stopping",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Write for FeedWriter {
+    fn write(&mut self, data: &[u8]) -> std::io::Result<usize> {
+        self.buf.extend_from_slice(data);
+        if self.buf.len() >= CHUNK {
+            self.send()?;
+        }
+        Ok(data.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.send()
+    }
+}
+
+/// Options of a simulated source.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SimOptions {
+    /// Pace the stream to real time.
+    pub realtime: bool,
+    /// Keep the ground truth for error figures.
+    pub keep_truth: bool,
+    /// Show a progress bar over simulated time.
+    pub progress: bool,
+}
+
+/// Starts `scenario` with default options (as fast as possible, no truth kept).
+pub fn spawn(feed: Feed, scenario: &str, sets: &[String]) -> Result<SimHandle> {
+    spawn_with(feed, scenario, sets, SimOptions::default())
+}
+
+/// Starts `scenario` as a byte source.
+pub fn spawn_with(
+    feed: Feed,
+    scenario: &str,
+    sets: &[String],
+    opts: SimOptions,
+) -> Result<SimHandle> {
+    let exp = experiment(scenario, sets)?;
+    let result = Arc::new(Mutex::new(SimResult {
+        duration_s: exp.duration_s,
+        ..SimResult::default()
+    }));
+    let r = result.clone();
+    let label = format!("sim:{scenario}");
+    let prefix = label.clone();
+    let thread = std::thread::spawn(move || {
+        let stream = feed.open(label);
+        let sim_time = Arc::new(AtomicU64::new(0f64.to_bits()));
+        let writer = FeedWriter {
+            feed: feed.clone(),
+            stream,
+            sim_time: sim_time.clone(),
+            buf: Vec::with_capacity(CHUNK + 128),
+            realtime: opts.realtime.then(Instant::now),
+        };
+        let bar = opts.progress.then(|| {
+            let b = indicatif::ProgressBar::new((exp.duration_s * 10.0) as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{prefix} [{bar:40}] {msg} ({elapsed}, eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_prefix(prefix);
+            b
+        });
+        let mut truth = Vec::new();
+        let run = exp.run(writer, |k, s| {
+            sim_time.store(s.t.to_bits(), Ordering::Relaxed);
+            if opts.keep_truth && truth.len() < MAX_TRUTH {
+                truth.push(TruthPoint {
+                    k,
+                    t: s.t,
+                    pos: s.pos,
+                    vel: s.vel,
+                    q_nb: s.q_nb,
+                });
+            }
+            if k % 640 == 0
+                && let Some(b) = &bar
+            {
+                b.set_position((s.t * 10.0) as u64);
+                b.set_message(format!("{:.0} s simulated", s.t));
+            }
+        });
+        if let Some(b) = bar {
+            b.finish_and_clear();
+        }
+        let mut res = r.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        res.truth = truth;
+        match run {
+            Ok((stats, mut w)) => {
+                let _ = w.flush();
+                res.stats = Some(stats);
+                feed.close(stream, None);
+            }
+            Err(e) => {
+                res.error = Some(e.to_string());
+                feed.close(stream, Some(e.to_string()));
+            }
+        }
+    });
+    Ok(SimHandle { thread, result })
+}

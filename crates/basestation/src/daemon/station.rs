@@ -1,0 +1,286 @@
+//! The daemon's sink: MCAP recording of raw bytes and decoded samples, per-device sample
+//! collection for the end-of-run tools, and link statistics.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use pipeline::{Event, RecordingBuilder};
+use recording::mcap::ros2::{self, Header, Time};
+use recording::mcap::{Recorder, RecorderOptions, SessionInfo, TempSensor};
+use serde::Serialize;
+
+use super::engine::Sink;
+use super::feed::StreamId;
+
+/// Largest number of samples kept per device for the end-of-run tools (4 h at 640 Hz);
+/// beyond it samples are still recorded but no longer collected, and the summary says so.
+pub const MAX_COLLECTED_SAMPLES: u64 = 4 * 3600 * 640;
+
+/// Link counters written to `/link/stats` once per second.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct LinkStats {
+    /// Host time, s.
+    pub host_time_s: f64,
+    /// Bytes received from all streams.
+    pub bytes: u64,
+    /// USB frames decoded.
+    pub frames_ok: u64,
+    /// USB frames dropped by the decoder (bad COBS, CRC, length, …).
+    pub frames_dropped: u64,
+    /// IMU samples delivered.
+    pub samples: u64,
+    /// Samples missing from device time lines.
+    pub samples_missing: u64,
+    /// Radio packets missing from sequence numbers.
+    pub packets_lost: u64,
+    /// Radio packets the receivers rejected for a bad CRC (their own counters).
+    pub receiver_crc_rejected: u64,
+}
+
+/// Per-device collection.
+pub struct Collected {
+    /// The device's samples as a recording (columns of docs/FORMATS.md).
+    pub builder: RecordingBuilder,
+    /// Samples collected.
+    pub samples: u64,
+    /// Whether the cap was reached.
+    pub truncated: bool,
+}
+
+/// The station sink.
+pub struct Station {
+    recorder: Option<Recorder>,
+    /// Where the recording goes.
+    pub record_path: Option<PathBuf>,
+    /// Samples of each (stream, device).
+    pub collected: BTreeMap<(StreamId, u8), Collected>,
+    collect: bool,
+    epoch_ns: u64,
+    /// Counters.
+    pub link: LinkStats,
+    receiver_crc: BTreeMap<StreamId, u64>,
+    last_stats_s: f64,
+    // Raw bytes are recorded in whole USB frames so that frames of different streams never
+    // interleave mid-frame in the one raw channel.
+    pending: BTreeMap<StreamId, Vec<u8>>,
+    frame_id: String,
+    info_written: BTreeSet<(StreamId, u8)>,
+    /// Recording statistics after finish.
+    pub recorded_messages: u64,
+}
+
+impl Station {
+    /// A station recording to `record` (if given) and collecting samples (if `collect`).
+    pub fn new(
+        record: Option<PathBuf>,
+        session: &SessionInfo,
+        collect: bool,
+        calibration: Option<(&str, &str)>,
+    ) -> Result<Self> {
+        let epoch_ns = session
+            .start
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let recorder = match &record {
+            Some(p) => {
+                let mut r = Recorder::create(p, session, RecorderOptions::default())
+                    .with_context(|| format!("creating recording {}", p.display()))?;
+                if let Some((text, source)) = calibration {
+                    r.write_calibration(text, Some(source))?;
+                }
+                Some(r)
+            }
+            None => None,
+        };
+        Ok(Self {
+            recorder,
+            record_path: record,
+            collected: BTreeMap::new(),
+            collect,
+            epoch_ns,
+            link: LinkStats::default(),
+            receiver_crc: BTreeMap::new(),
+            last_stats_s: f64::NEG_INFINITY,
+            pending: BTreeMap::new(),
+            frame_id: "imu".into(),
+            info_written: BTreeSet::new(),
+            recorded_messages: 0,
+        })
+    }
+
+    fn ns(&self, host_time_s: f64) -> u64 {
+        self.epoch_ns + (host_time_s.max(0.0) * 1e9) as u64
+    }
+
+    fn header(&self, t_s: f64) -> Header {
+        Header {
+            stamp: Time::from_ns((t_s.max(0.0) * 1e9) as u64),
+            frame_id: self.frame_id.clone(),
+        }
+    }
+}
+
+impl Sink for Station {
+    fn name(&self) -> &str {
+        "recording"
+    }
+
+    fn raw(&mut self, stream: StreamId, host_time_s: f64, bytes: &[u8]) -> Result<()> {
+        self.link.bytes += bytes.len() as u64;
+        let ns = self.ns(host_time_s);
+        let Some(rec) = self.recorder.as_mut() else {
+            return Ok(());
+        };
+        let pending = self.pending.entry(stream).or_default();
+        pending.extend_from_slice(bytes);
+        if let Some(end) = pending.iter().rposition(|&b| b == 0) {
+            rec.write_raw(ns, &pending[..=end])?;
+            pending.drain(..=end);
+        }
+        // A stream that never delimits is garbage; keep the hold-back bounded.
+        if pending.len() > 64 * 1024 {
+            rec.write_raw(ns, pending)?;
+            pending.clear();
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, stream: StreamId, host_time_s: f64, ev: &Event) -> Result<()> {
+        let ns = self.ns(host_time_s);
+        match ev {
+            Event::Imu(s) => {
+                self.link.samples += 1;
+                if self.collect {
+                    let c = self
+                        .collected
+                        .entry((stream, s.device))
+                        .or_insert_with(|| Collected {
+                            builder: RecordingBuilder::new(Some(s.device)),
+                            samples: 0,
+                            truncated: false,
+                        });
+                    if c.samples < MAX_COLLECTED_SAMPLES {
+                        c.builder.push(ev);
+                        c.samples += 1;
+                    } else {
+                        c.truncated = true;
+                    }
+                }
+                let header = self.header(s.t_s);
+                if let Some(rec) = self.recorder.as_mut() {
+                    let msg = ros2::Imu::without_orientation(header, s.gyro_radps, s.accel_mps2);
+                    rec.write_imu(s.device, ns, (s.index & 0xFFFF_FFFF) as u32, &msg)?;
+                }
+            }
+            Event::Aux(a) => {
+                if let Some(c) = self.collected.get_mut(&(stream, a.device))
+                    && !c.truncated
+                {
+                    c.builder.push(ev);
+                }
+                let header = self.header(a.t_s);
+                if let Some(rec) = self.recorder.as_mut() {
+                    let seq = (a.index & 0xFFFF_FFFF) as u32;
+                    if let Some(m) = a.mag_ut {
+                        let msg = ros2::MagneticField {
+                            header: header.clone(),
+                            magnetic_field: ros2::Vector3 {
+                                x: m[0] * 1e-6,
+                                y: m[1] * 1e-6,
+                                z: m[2] * 1e-6,
+                            },
+                            magnetic_field_covariance: [0.0; 9],
+                        };
+                        rec.write_mag(a.device, ns, seq, &msg)?;
+                    }
+                    for (sensor, t) in [
+                        (TempSensor::Mcu, a.temp_mcu_c),
+                        (TempSensor::Gyro, a.temp_gyro_c),
+                    ] {
+                        if let Some(t) = t {
+                            let msg = ros2::Temperature {
+                                header: header.clone(),
+                                temperature: t,
+                                variance: 0.0,
+                            };
+                            rec.write_temperature(a.device, sensor, ns, seq, &msg)?;
+                        }
+                    }
+                }
+            }
+            Event::Info { device, info } => {
+                if let Some(rec) = self.recorder.as_mut() {
+                    let m = BTreeMap::from([
+                        (
+                            "firmware_version".to_string(),
+                            info.firmware_version.to_string(),
+                        ),
+                        (
+                            "accel_xyz_data_cfg".to_string(),
+                            format!("0x{:02X}", info.accel_xyz_data_cfg),
+                        ),
+                        (
+                            "gyro_dlpf_fs".to_string(),
+                            format!("0x{:02X}", info.gyro_dlpf_fs),
+                        ),
+                        (
+                            "sample_rate_hz".to_string(),
+                            info.sample_rate_hz.to_string(),
+                        ),
+                        (
+                            "sample_clock_hz".to_string(),
+                            info.sample_clock_hz.to_string(),
+                        ),
+                        ("cal_adc_15t30".to_string(), info.cal_adc_15t30.to_string()),
+                        ("cal_adc_15t85".to_string(), info.cal_adc_15t85.to_string()),
+                    ]);
+                    // Once per device and session is enough: INFO repeats every second.
+                    if self.info_written.insert((stream, *device)) {
+                        rec.write_device_info(*device, m)?;
+                    }
+                }
+            }
+            Event::Gap { missing, .. } => self.link.samples_missing += missing,
+            Event::PacketsLost { count, .. } => self.link.packets_lost += count,
+            Event::ReceiverStatus(s) => {
+                self.receiver_crc
+                    .insert(stream, u64::from(s.radio_crc_failures));
+                self.link.receiver_crc_rejected = self.receiver_crc.values().sum();
+            }
+            Event::DecodeError(_) => self.link.frames_dropped += 1,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, host_time_s: f64) -> Result<()> {
+        let ns = self.ns(host_time_s);
+        if let Some(rec) = self.recorder.as_mut() {
+            if host_time_s - self.last_stats_s >= 1.0 {
+                self.last_stats_s = host_time_s;
+                self.link.host_time_s = host_time_s;
+                rec.write_link_stats(ns, &self.link)?;
+            }
+            rec.maybe_flush(ns)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        if let Some(mut rec) = self.recorder.take() {
+            let ns = self.ns(self.link.host_time_s);
+            for (_, p) in std::mem::take(&mut self.pending) {
+                if !p.is_empty() {
+                    rec.write_raw(ns, &p)?;
+                }
+            }
+            let (file, stats) = rec.finish()?;
+            self.recorded_messages = stats.messages;
+            let file = file.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()?;
+        }
+        Ok(())
+    }
+}
