@@ -194,6 +194,12 @@ pub fn print_link_summary(out: &RunOutcome) {
             );
         }
     }
+    if !out.notices.is_empty() {
+        println!(
+            "  {} notices during the run (shown above as they came)",
+            out.notices.len()
+        );
+    }
     if out.dropped_bytes > 0 {
         println!(
             "  WARNING: {} bytes dropped inside the daemon (processing fell behind)",

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use sim::run::RunStats;
 use sim::scenario::{Experiment, ScenarioFile};
 
@@ -20,14 +20,8 @@ const CHUNK: usize = 4096;
 pub struct TruthPoint {
     /// Device sample index k.
     pub k: u64,
-    /// True time, s.
-    pub t: f64,
     /// True position, m, navigation frame.
     pub pos: Vector3<f64>,
-    /// True velocity, m/s.
-    pub vel: Vector3<f64>,
-    /// True attitude, body to navigation.
-    pub q_nb: UnitQuaternion<f64>,
 }
 
 /// What a finished simulated source reports.
@@ -39,8 +33,6 @@ pub struct SimResult {
     pub truth: Vec<TruthPoint>,
     /// Error, if the model failed.
     pub error: Option<String>,
-    /// Scenario duration, s.
-    pub duration_s: f64,
 }
 
 /// Most truth points kept (an hour and a half at 640 Hz).
@@ -145,10 +137,7 @@ pub fn spawn_with(
     opts: SimOptions,
 ) -> Result<SimHandle> {
     let exp = experiment(scenario, sets)?;
-    let result = Arc::new(Mutex::new(SimResult {
-        duration_s: exp.duration_s,
-        ..SimResult::default()
-    }));
+    let result = Arc::new(Mutex::new(SimResult::default()));
     let r = result.clone();
     let label = format!("sim:{scenario}");
     let prefix = label.clone();
@@ -177,13 +166,7 @@ pub fn spawn_with(
         let run = exp.run(writer, |k, s| {
             sim_time.store(s.t.to_bits(), Ordering::Relaxed);
             if opts.keep_truth && truth.len() < MAX_TRUTH {
-                truth.push(TruthPoint {
-                    k,
-                    t: s.t,
-                    pos: s.pos,
-                    vel: s.vel,
-                    q_nb: s.q_nb,
-                });
+                truth.push(TruthPoint { k, pos: s.pos });
             }
             if k % 640 == 0
                 && let Some(b) = &bar
