@@ -12,7 +12,7 @@ pub fn load(path: &Path) -> Result<Recording> {
 
 /// Like [`load`], converting foreign units (`--units g,deg/s,mG`) on import.
 pub fn load_with(path: &Path, units: Option<&str>) -> Result<Recording> {
-    let units = match units {
+    let parsed = match units {
         Some(spec) => Units::parse(spec)?,
         None => Units::default(),
     };
@@ -22,11 +22,18 @@ pub fn load_with(path: &Path, units: Option<&str>) -> Result<Recording> {
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
     match ext.as_str() {
-        "mcap" => bail!(
-            "{}: MCAP input is not supported by this build yet; export it to CSV first",
-            path.display()
-        ),
+        // An MCAP recording is re-decoded from its raw USB channel, so offline tools see exactly
+        // what the live pipeline saw (nominal SI scales, gaps kept).
+        "mcap" => {
+            if units.is_some() {
+                bail!(
+                    "{}: --units applies to CSV files; MCAP recordings are in SI already",
+                    path.display()
+                );
+            }
+            crate::cli::export::load(path, None)
+        }
         // recording::Error already names the file, line and column.
-        _ => Ok(Recording::read_csv(path, &ReadOptions { units })?),
+        _ => Ok(Recording::read_csv(path, &ReadOptions { units: parsed })?),
     }
 }

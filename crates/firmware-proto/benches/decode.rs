@@ -59,7 +59,7 @@ fn stream() -> (Vec<u8>, u64) {
             let counter = (second * 640 + i * 4) as u16;
             let samples = core::array::from_fn(|k| {
                 let c = counter.wrapping_add(k as u16) as i16;
-                ImuSample::from_raw([c % 300, -(c % 200), 2048 + c % 7], [c % 50, 3, -c % 11])
+                ImuSample::from_raw([c % 300, -(c % 200), 2048 + c % 7], [c % 50, 3, -(c % 11)])
             });
             radio(
                 seq,

@@ -33,6 +33,9 @@ pub struct Args {
     /// Print no notices while running (the summary is still printed).
     #[arg(long)]
     pub quiet: bool,
+    /// Pace simulated sources to real time (default: as fast as possible).
+    #[arg(long)]
+    pub realtime: bool,
 }
 
 /// What a finished run produced.
@@ -67,6 +70,7 @@ pub fn stop_flag() -> Arc<AtomicBool> {
 pub fn spawn_sources(
     feed: &Feed,
     sources: &[SourceSpec],
+    realtime: bool,
 ) -> Result<Vec<std::thread::JoinHandle<()>>> {
     let mut handles = Vec::new();
     for spec in sources {
@@ -85,8 +89,11 @@ pub fn spawn_sources(
                 std::thread::spawn(move || replay::run(f, &path))
             }
             SourceSpec::Sim { scenario, sets } => {
-                let h = crate::daemon::simsource::spawn(f, &scenario, &sets)?;
-                h.thread
+                let opts = crate::daemon::simsource::SimOptions {
+                    realtime,
+                    ..Default::default()
+                };
+                crate::daemon::simsource::spawn_with(f, &scenario, &sets, opts)?.thread
             }
         };
         handles.push(h);
@@ -96,14 +103,10 @@ pub fn spawn_sources(
 
 /// Runs the daemon with `station` as its sink until the sources end, the duration passes or
 /// the user stops it.
-pub fn run_sources(
-    sources: &[SourceSpec],
-    station: Station,
-    duration: Option<f64>,
-    quiet: bool,
-) -> Result<RunOutcome> {
+pub fn run_sources(args: &Args, station: Station) -> Result<RunOutcome> {
+    let (duration, quiet) = (args.duration, args.quiet);
     let (feed, rx) = Feed::new(4096, stop_flag());
-    let handles = spawn_sources(&feed, sources)?;
+    let handles = spawn_sources(&feed, &args.sources, args.realtime)?;
     run_with(feed, rx, handles, station, duration, quiet)
 }
 
@@ -221,7 +224,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         label,
     );
     let station = Station::new(args.record.clone(), &session, args.csv_dir.is_some(), None)?;
-    let out = run_sources(&args.sources, station, args.duration, args.quiet)?;
+    let out = run_sources(&args, station)?;
     print_link_summary(&out);
     if let Some(dir) = &args.csv_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -124,11 +124,6 @@ pub struct SimOptions {
     pub progress: bool,
 }
 
-/// Starts `scenario` with default options (as fast as possible, no truth kept).
-pub fn spawn(feed: Feed, scenario: &str, sets: &[String]) -> Result<SimHandle> {
-    spawn_with(feed, scenario, sets, SimOptions::default())
-}
-
 /// Starts `scenario` as a byte source.
 pub fn spawn_with(
     feed: Feed,
