@@ -220,7 +220,9 @@ pub fn run(args: Args) -> Result<ExitCode> {
             };
             match method {
                 GyroMethod::Table | GyroMethod::TableScalar => {
-                    let r = triples(&rec, recording::columns::W_REF, &args.input)?;
+                    // Empty reference cells mark ramps between table rates: no segment there.
+                    let [rx, ry, rz] = rec.require3(recording::columns::W_REF)?;
+                    let r: Vec<[f64; 3]> = (0..rx.len()).map(|i| [rx[i], ry[i], rz[i]]).collect();
                     let rate = rate(&rec, &args.input)?;
                     let segs =
                         gyro::reference_segments(&r, (0.5 * rate) as usize, (0.1 * rate) as usize);

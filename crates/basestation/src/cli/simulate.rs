@@ -17,6 +17,7 @@ use std::rc::Rc;
 use anyhow::{Context, Result, bail};
 use motion::TruthSample;
 use pipeline::{Pipeline, PipelineConfig, RecordingBuilder};
+use recording::Recording;
 use sim::scenario::{BUILTIN, Experiment, ScenarioFile, builtin};
 
 /// Arguments of `basestation simulate`.
@@ -97,6 +98,33 @@ impl Write for UsbSink {
             None => Ok(()),
         }
     }
+}
+
+/// Adds `wx_ref wy_ref wz_ref pose` to the decoded rows from the truth labels of their sample
+/// index (empty where the truth has no label, e.g. during handling motion or rate ramps).
+fn add_labels(
+    rec: &mut Recording,
+    labels: &[[f64; 4]],
+    first_index: u64,
+    period: f64,
+) -> Result<()> {
+    let t = rec.require("t")?.to_vec();
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for ti in t {
+        let k = (ti / period).round() as u64 + first_index;
+        let l = usize::try_from(k)
+            .ok()
+            .and_then(|k| labels.get(k))
+            .copied()
+            .unwrap_or([f64::NAN; 4]);
+        for (c, v) in cols.iter_mut().zip(l) {
+            c.push(v);
+        }
+    }
+    for (name, c) in ["wx_ref", "wy_ref", "wz_ref", "pose"].into_iter().zip(cols) {
+        rec.push_column(name, c)?;
+    }
+    Ok(())
 }
 
 const TRUTH_HEADER: &str = "sample,t,x,y,z,qw,qx,qy,qz,vx,vy,vz,wx,wy,wz,fx,fy,fz,temp,wx_ref,wy_ref,wz_ref,pose,stationary";
@@ -215,8 +243,17 @@ pub fn run(a: Args) -> Result<ExitCode> {
     });
     let mut truth_err: Option<std::io::Error> = None;
     let every = a.truth_every;
+    // Calibration scenarios carry their labels (commanded rate, pose) into the decoded CSV, so
+    // `basestation calibrate` can use it directly; they are short, so keeping them is cheap.
+    let labelled = matches!(exp.file.motion.name(), "turntable" | "cube");
+    let mut labels: Vec<[f64; 4]> = Vec::new();
     let run = exp.run(sink, |k, s| {
         time.set(s.t);
+        if labelled {
+            let w = s.label.w_ref.map_or([f64::NAN; 3], |w| [w.x, w.y, w.z]);
+            let pose = s.label.pose.map_or(f64::NAN, f64::from);
+            labels.push([w[0], w[1], w[2], pose]);
+        }
         if k % every == 0
             && truth_err.is_none()
             && let Err(e) = write_truth_row(&mut truth, k, s)
@@ -244,7 +281,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let UsbSink {
         pipeline, builder, ..
     } = sink;
+    let first_index = pipeline
+        .device(exp.file.device.address)
+        .and_then(|d| d.first_index)
+        .unwrap_or(0);
+    let period = 1.0 / f64::from(exp.file.device.rate_hz);
     let mut rec = builder.finish(&pipeline);
+    if labelled {
+        add_labels(&mut rec, &labels, first_index, period)?;
+    }
     rec.set_meta("scenario", exp.file.motion.name());
     rec.set_meta("seed", exp.file.seed.to_string());
     rec.set_meta(
