@@ -17,6 +17,7 @@
 //! let curve = analyse(&phase, &TauGrid::Octave, &Options::default(), &mut |_, _| {});
 //! assert!(curve.points[0].dev > 0.0 && curve.points[0].n == 9_999);
 //! ```
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod analysis;
 pub mod edf;

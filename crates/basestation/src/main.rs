@@ -1,4 +1,5 @@
 //! `basestation`: the microimu base station (daemon, recording, offline tools).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod cli;
 mod daemon;

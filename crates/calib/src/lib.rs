@@ -6,7 +6,7 @@
 //! ([`temperature`]) — with standard errors, observability and the Table III figures, and the
 //! calibration TOML ([`file`]). Must not know: file formats on disk beyond the calibration TOML,
 //! radio packets, the CLI. Inputs are plain arrays in SI units.
-
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 // `!(x > 0.0)` is meant: it is also true for NaN, which must fail these checks.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 // Axis loops `for a in 0..3` index several arrays at once; iterators would hide that.

@@ -13,6 +13,7 @@
 //!
 //! Per-sample filter steps use fixed-size `nalgebra` matrices and do not allocate; the offline
 //! driver allocates once per recording (detector statistics and the output trajectory).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod align;
 pub mod detect;

@@ -43,6 +43,7 @@
 //! Wire format summary (see the crate README for the field tables): radio frame
 //! `len | addr | ver<<4|type | seq | payload | CRC-16/CMS BE`; USB frame
 //! `COBS(kind | timestamp_us u32 LE | rssi | lqi | radio frame without CRC | CRC-16/IBM-3740 BE) 00`.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 #![no_std]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

@@ -7,6 +7,7 @@
 //!
 //! Must not know: the host, simulated physics, radio channel errors. No std, no alloc, no
 //! panicking paths on sensor or radio input; it builds for `thumbv7em-none-eabihf`.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 #![no_std]
 #![forbid(unsafe_code)]
 

@@ -18,6 +18,7 @@
 //! `R = Rz(yaw)·Ry(pitch)·Rx(roll)` (nalgebra's `from_euler_angles(roll, pitch, yaw)`).
 //!
 //! `sample(t)` does not allocate; scenarios pre-compute their segments once at construction.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod config;
 mod error;

@@ -9,6 +9,7 @@
 //!
 //! Determinism: every random draw comes from a ChaCha8 stream derived from one seed (see
 //! [`device::rng_for`]), so a scenario and seed reproduce the same bytes on every platform.
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod channel;
 pub mod clock;

@@ -45,12 +45,14 @@ pub fn subtract_drift(sec: &TempSection, t: &[f64], v: &mut [[f64; 3]]) -> usize
     clamped
 }
 
-fn columns3(rec: &recording::Recording, names: [&str; 3]) -> Option<Vec<[f64; 3]>> {
+/// Three columns as samples (NaN where empty), or `None` when a column is missing.
+pub fn columns3(rec: &recording::Recording, names: [&str; 3]) -> Option<Vec<[f64; 3]>> {
     let [a, b, c] = rec.require3(names).ok()?;
     Some((0..a.len()).map(|i| [a[i], b[i], c[i]]).collect())
 }
 
-fn correct(sec: &TriadSection, v: &mut [[f64; 3]]) -> Result<()> {
+/// Inverts eq. (2)/(7)/(9) in place: A' = S⁻¹ A − B.
+pub fn correct(sec: &TriadSection, v: &mut [[f64; 3]]) -> Result<()> {
     let t = sec.triad();
     let c = t.correction().context("calibration S is singular")?;
     for s in v.iter_mut() {

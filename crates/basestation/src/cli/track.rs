@@ -134,11 +134,6 @@ fn config(args: &Args) -> Result<TrackConfig> {
     Ok(cfg)
 }
 
-fn columns3(rec: &Recording, names: [&str; 3]) -> Option<Vec<[f64; 3]>> {
-    let [a, b, c] = rec.require3(names).ok()?;
-    Some((0..a.len()).map(|i| [a[i], b[i], c[i]]).collect())
-}
-
 /// Applies the calibration's temperature-drift and triad sections to accel, gyro and mag, in
 /// memory, the same way as `basestation apply`.
 fn calibrate(rec: &Recording, path: &Path) -> Result<[Option<Vec<[f64; 3]>>; 3]> {
@@ -161,7 +156,7 @@ fn calibrate(rec: &Recording, path: &Path) -> Result<[Option<Vec<[f64; 3]>>; 3]>
     ];
     let mut out: [Option<Vec<[f64; 3]>>; 3] = [None, None, None];
     for (slot, (cols, sec, tsec)) in out.iter_mut().zip(sensors) {
-        let Some(mut v) = columns3(rec, cols) else {
+        let Some(mut v) = crate::cli::apply::columns3(rec, cols) else {
             continue;
         };
         if let (Some(ts), Some(t)) = (tsec, temp) {
@@ -173,11 +168,7 @@ fn calibrate(rec: &Recording, path: &Path) -> Result<[Option<Vec<[f64; 3]>>; 3]>
             );
         }
         if let Some(s) = sec {
-            let tri = s.triad();
-            let c = tri.correction().context("calibration S is singular")?;
-            for x in v.iter_mut() {
-                *x = (c * Vector3::from(*x) - tri.b).into();
-            }
+            crate::cli::apply::correct(s, &mut v)?;
         }
         *slot = Some(v);
     }
@@ -187,9 +178,9 @@ fn calibrate(rec: &Recording, path: &Path) -> Result<[Option<Vec<[f64; 3]>>; 3]>
 fn samples(rec: &Recording, cal: Option<&Path>) -> Result<Vec<ImuSample>> {
     let t = rec.require("t")?;
     let [mut acc, mut gyro, mut mag] = [
-        columns3(rec, ["ax", "ay", "az"]),
-        columns3(rec, ["gx", "gy", "gz"]),
-        columns3(rec, ["mx", "my", "mz"]),
+        crate::cli::apply::columns3(rec, ["ax", "ay", "az"]),
+        crate::cli::apply::columns3(rec, ["gx", "gy", "gz"]),
+        crate::cli::apply::columns3(rec, ["mx", "my", "mz"]),
     ];
     if let Some(p) = cal {
         let [a, g, m] = calibrate(rec, p)?;
