@@ -101,13 +101,25 @@ pub fn run() -> Result<ExitCode> {
         concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
         "sim:walk (default run)",
     );
+    // The daemon also calibrates and tracks live, as `run --calibration --track` does; the
+    // poses go into the recording and are checked against the offline track below.
+    let live = crate::daemon::live::LiveOptions {
+        calibration: Some(
+            calib::file::CalibrationFile::parse(&cal_text)
+                .with_context(|| format!("{}", cal.display()))?,
+        ),
+        track: Some(ekf::track::TrackConfig::default()),
+        pose_every: 10,
+    };
+    let (feed, rx) = Feed::new(4096, super::run::stop_flag());
     let station = Station::new(
         Some(mcap.clone()),
         &session,
         true,
         Some((&cal_text, &s(&cal))),
-    )?;
-    let (feed, rx) = Feed::new(4096, super::run::stop_flag());
+    )?
+    .with_live(live)?
+    .with_latency_clock(std::sync::Arc::new(feed.clock()));
     let sets: Vec<String> = WALK_CHANNEL.iter().map(|s| s.to_string()).collect();
     let sim = simsource::spawn_with(
         feed.clone(),
@@ -137,6 +149,7 @@ pub fn run() -> Result<ExitCode> {
         bail!("no samples arrived");
     };
     let (streams, mut station) = (outcome.streams, outcome.station);
+    let live_poses = station.link.poses;
     let dstats = streams
         .get(&stream)
         .and_then(|st| st.pipeline.device(dev))
@@ -172,6 +185,7 @@ pub fn run() -> Result<ExitCode> {
     ])?;
     super::track::run(t.args)?;
     let metrics = trajectory_error(&traj, &walk_csv)?;
+    let live_vs_offline = live_difference(&station, &traj)?;
 
     println!("\n== summary ==");
     let ch = stats.channel;
@@ -214,6 +228,18 @@ pub fn run() -> Result<ExitCode> {
         println!(
             "trajectory: position error std at 4 Hz {:.3} m (paper Fig. 35: 0.45 m), final error {:.3} m over {:.1} m walked, ARMSE-2D {:.3} m",
             m.error_std_4hz, m.final_error_2d, m.path_length_2d, m.armse_2d
+        );
+    }
+    if let Some((n, d)) = live_vs_offline {
+        println!(
+            "live tracking in the daemon: {live_poses} poses ({n} recorded on /imu/<addr>/pose); largest difference from the offline trajectory at the same samples {d:.1e} m{}",
+            station
+                .latency
+                .quantile_s(0.99)
+                .map_or(String::new(), |p| format!(
+                    ", processing latency p99 {:.3} ms",
+                    p * 1e3
+                ))
         );
     }
     println!("files:");
@@ -270,6 +296,33 @@ fn add_truth(
 }
 
 /// Error of the trajectory file against the reference columns of the walk file.
+/// Poses kept by the live tracker and their largest position difference from the offline
+/// trajectory at the same sample times (m).
+fn live_difference(station: &Station, traj: &Path) -> Result<Option<(usize, f64)>> {
+    let Some(live) = station.live.values().next() else {
+        return Ok(None);
+    };
+    let tr = Recording::read_csv(traj, &ReadOptions::default())?;
+    let (t, x, y, z) = (
+        tr.require("t")?,
+        tr.require("x")?,
+        tr.require("y")?,
+        tr.require("z")?,
+    );
+    let mut worst: f64 = 0.0;
+    let mut j = 0;
+    for p in &live.trajectory {
+        while j + 1 < t.len() && t[j] < p.t - 1e-9 {
+            j += 1;
+        }
+        if (t[j] - p.t).abs() > 1e-9 {
+            bail!("live pose at t = {} s has no offline sample", p.t);
+        }
+        worst = worst.max((p.pos - Vector3::new(x[j], y[j], z[j])).norm());
+    }
+    Ok(Some((live.trajectory.len(), worst)))
+}
+
 fn trajectory_error(traj: &Path, walk: &Path) -> Result<Option<ekf::metrics::Metrics>> {
     let tr = Recording::read_csv(traj, &ReadOptions::default())?;
     let wk = Recording::read_csv(walk, &ReadOptions::default())?;

@@ -20,11 +20,14 @@ pub struct Args {
     /// Radio address of the device to export, when the recording holds several.
     #[arg(long, value_name = "ADDR")]
     device: Option<u8>,
+    /// Receiver the device was heard on (0 = the first; see `mcap info` for `/rx<k>/…` topics).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    receiver: u32,
 }
 
 /// Runs the export.
 pub fn run(a: Args) -> Result<ExitCode> {
-    let rec = load(&a.input, a.device)?;
+    let rec = load_from(&a.input, a.receiver, a.device)?;
     rec.write_csv(&a.out)?;
     eprintln!(
         "wrote {} samples of device {} to {}",
@@ -39,15 +42,24 @@ pub fn run(a: Args) -> Result<ExitCode> {
 /// (`device`, or the only one heard). Problems in a damaged file are printed as warnings; the
 /// readable part is used.
 pub fn load(path: &Path, device: Option<u8>) -> Result<Recording> {
+    load_from(path, 0, device)
+}
+
+/// [`load`] for a device of receiver `receiver` (0 = the first or only one).
+pub fn load_from(path: &Path, receiver: u32, device: Option<u8>) -> Result<Recording> {
     let mut pipeline = Pipeline::new(PipelineConfig::default());
     let mut builder = RecordingBuilder::new(device);
     let mut frames = 0u64;
+    let mut receivers = std::collections::BTreeSet::new();
     let mut session = None;
-    let scan = rmcap::for_each_raw(
+    let scan = rmcap::for_each_raw_by_receiver(
         path,
-        |log_ns, bytes| {
-            frames += 1;
-            pipeline.push(bytes, log_ns as f64 * 1e-9, &mut |ev| builder.push(&ev));
+        |rx, log_ns, bytes| {
+            receivers.insert(rx);
+            if rx == receiver {
+                frames += 1;
+                pipeline.push(bytes, log_ns as f64 * 1e-9, &mut |ev| builder.push(&ev));
+            }
         },
         |name, meta| {
             if name == rmcap::META_SESSION {
@@ -57,6 +69,17 @@ pub fn load(path: &Path, device: Option<u8>) -> Result<Recording> {
     )?;
     for i in scan.issues.iter().filter(|i| i.severity == Severity::Error) {
         eprintln!("warning: {}: {i}", path.display());
+    }
+    if frames == 0 && receiver != 0 {
+        bail!(
+            "{}: no receiver {receiver} in this recording (receivers: {})",
+            path.display(),
+            receivers
+                .iter()
+                .map(u32::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
     if frames == 0 {
         bail!(

@@ -6,10 +6,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
+use recording::Recording;
 use recording::mcap::SessionInfo;
 
 use crate::daemon::engine::{Engine, StreamState};
 use crate::daemon::feed::Feed;
+use crate::daemon::live::LiveOptions;
 use crate::daemon::source::SourceSpec;
 use crate::daemon::station::Station;
 use crate::daemon::{net, replay, serial};
@@ -36,6 +38,24 @@ pub struct Args {
     /// Pace simulated sources to real time (default: as fast as possible).
     #[arg(long)]
     pub realtime: bool,
+    /// Calibration file (`basestation calibrate`) applied live to every device's samples before
+    /// tracking; recorded as the `calibration` metadata (the recorded IMU messages stay at the
+    /// nominal scale so that a recording can be re-calibrated).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Run the ZUPT tracker live on every device; poses go to `/imu/<addr>/pose`.
+    #[arg(long)]
+    pub track: bool,
+    /// Live tracker: filter.
+    #[arg(long, value_enum, default_value_t = crate::cli::track::FilterArg::Eskf, requires = "track")]
+    pub track_filter: crate::cli::track::FilterArg,
+    /// Live tracker: stance detector. `shoe` (fixed threshold) delays poses by 0.1 s, the
+    /// adaptive default by 0.64 s (its look-ahead window).
+    #[arg(long, value_enum, requires = "track")]
+    pub track_detector: Option<crate::cli::track::DetectorArg>,
+    /// Record every k-th pose (1 = one per sample; default 10 = 64 Hz at 640 samples/s).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    pub pose_every: u32,
 }
 
 /// What a finished run produced.
@@ -103,11 +123,47 @@ pub fn spawn_sources(
 
 /// Runs the daemon with `station` as its sink until the sources end, the duration passes or
 /// the user stops it.
-pub fn run_sources(args: &Args, station: Station) -> Result<RunOutcome> {
+pub fn run_sources(args: &Args, mut station: Station) -> Result<RunOutcome> {
     let (duration, quiet) = (args.duration, args.quiet);
     let (feed, rx) = Feed::new(4096, stop_flag());
+    // Replayed files carry their original receive times: a latency against today's clock
+    // would be meaningless.
+    if !args
+        .sources
+        .iter()
+        .any(|s| matches!(s, SourceSpec::File(_)))
+    {
+        station = station.with_latency_clock(Arc::new(feed.clock()));
+    }
     let handles = spawn_sources(&feed, &args.sources, args.realtime)?;
     run_with(feed, rx, handles, station, duration, quiet)
+}
+
+/// The live-processing options of `args`, with the calibration text (for the recording's
+/// metadata).
+pub fn live_options(args: &Args) -> Result<(LiveOptions, Option<String>)> {
+    let (calibration, text) = match &args.calibration {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading calibration {}", p.display()))?;
+            let cal = calib::file::CalibrationFile::parse(&text)
+                .with_context(|| format!("calibration {}", p.display()))?;
+            (Some(cal), Some(text))
+        }
+        None => (None, None),
+    };
+    let track = args
+        .track
+        .then(|| crate::cli::track::config_for(args.track_filter, args.track_detector))
+        .transpose()?;
+    Ok((
+        LiveOptions {
+            calibration,
+            track,
+            pose_every: args.pose_every,
+        },
+        text,
+    ))
 }
 
 /// Runs the processing loop over readers already started on `feed`.
@@ -211,6 +267,74 @@ pub fn print_link_summary(out: &RunOutcome) {
     }
 }
 
+/// Prints what the live calibration and trackers did.
+pub fn print_live_summary(st: &Station) {
+    if st.live.is_empty() {
+        return;
+    }
+    println!("live processing:");
+    for ((stream, dev), live) in &st.live {
+        let mut line = format!("  stream {} device {dev}:", st.receiver_of(*stream));
+        if let Some(c) = &live.corrector {
+            line += " calibrated";
+            if c.samples_without_temperature > 0 {
+                line += &format!(
+                    " ({} samples before the first temperature, no drift removed)",
+                    c.samples_without_temperature
+                );
+            }
+            if c.clamped_temperatures > 0 {
+                line += &format!(
+                    " ({} temperatures outside the calibrated range, drift clamped)",
+                    c.clamped_temperatures
+                );
+            }
+        }
+        if let Some(t) = &live.tracker {
+            let path: f64 = live
+                .trajectory
+                .windows(2)
+                .map(|w| (w[1].pos - w[0].pos).xy().norm())
+                .sum();
+            let end = live.trajectory.last().map(|p| p.pos);
+            line += &format!(
+                "; tracked {} poses (pose delay {:.2} s from the detector's look-ahead), path {:.1} m{}",
+                live.poses,
+                t.latency_s(),
+                path,
+                end.map_or(String::new(), |p| format!(
+                    ", end at ({:.2}, {:.2}, {:.2}) m",
+                    p.x, p.y, p.z
+                )),
+            );
+            if live.tracker_rejected > 0 {
+                line += &format!(
+                    "; {} samples refused by the tracker (last: {})",
+                    live.tracker_rejected,
+                    live.last_rejection.as_deref().unwrap_or("?")
+                );
+            }
+        }
+        println!("{line}");
+    }
+    if let (Some(p50), Some(p99), Some(max)) = (
+        st.latency.quantile_s(0.5),
+        st.latency.quantile_s(0.99),
+        st.latency.max_s(),
+    ) {
+        println!(
+            "  processing latency, frame arrival → pose: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
+            p50 * 1e3,
+            p99 * 1e3,
+            max * 1e3,
+            st.latency.count()
+        );
+    }
+    for n in &st.notices {
+        println!("  note: {n}");
+    }
+}
+
 /// `basestation run`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let label = args
@@ -223,18 +347,53 @@ pub fn run(args: Args) -> Result<ExitCode> {
         concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
         label,
     );
-    let station = Station::new(args.record.clone(), &session, args.csv_dir.is_some(), None)?;
+    let (live, cal_text) = live_options(&args)?;
+    let cal_meta = cal_text
+        .as_deref()
+        .zip(args.calibration.as_ref().and_then(|p| p.to_str()));
+    let station = Station::new(
+        args.record.clone(),
+        &session,
+        args.csv_dir.is_some(),
+        cal_meta,
+    )?
+    .with_live(live)?;
     let out = run_sources(&args, station)?;
     print_link_summary(&out);
+    print_live_summary(&out.station);
     if let Some(dir) = &args.csv_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let receivers = out.station.receivers.clone();
+        let receiver_of = |s: u32| receivers.get(&s).copied().unwrap_or(s);
         for ((stream, dev), c) in out.station.collected {
             let p = out.streams.get(&stream).map(|s| &s.pipeline);
             if let Some(p) = p {
-                let path = dir.join(format!("stream{stream}-device{dev}.csv"));
+                let path = dir.join(format!("stream{}-device{dev}.csv", receiver_of(stream)));
                 c.builder.finish(p).write_csv(&path)?;
                 println!("wrote {}", path.display());
             }
+        }
+        for ((stream, dev), live) in &out.station.live {
+            if live.trajectory.is_empty() {
+                continue;
+            }
+            let path = dir.join(format!(
+                "stream{}-device{dev}-trajectory.csv",
+                receiver_of(*stream)
+            ));
+            let mut meta = Recording::new();
+            meta.set_meta(
+                "frame",
+                "navigation, right-handed, z up, origin at the start",
+            );
+            meta.set_meta("live", "true (causal tracker of `basestation run --track`)");
+            meta.set_meta("pose_every", args.pose_every.to_string());
+            meta.set_meta(
+                "rate_hz",
+                format!("{:.3}", live.rate_hz / f64::from(args.pose_every)),
+            );
+            crate::cli::track::write_states(meta, &live.trajectory, &path)?;
+            println!("wrote {}", path.display());
         }
     }
     if let Some(p) = &out.station.record_path {

@@ -1,5 +1,5 @@
 //! `basestation track INPUT [--calibration CAL.toml] [--filter paper|eskf] [--detector …]
-//! [--reference REF.csv] --out TRAJ.csv [--plot TRAJ.png]`: foot-mounted pedestrian tracking
+//! [--reference REF.csv] [--smooth] --out TRAJ.csv [--plot TRAJ.png]`: foot-mounted pedestrian tracking
 //! (paper section V). Writes one state per input sample in a right-handed z-up navigation frame
 //! starting at the origin; with a reference (`--reference`, or `x,y,z` columns in the input)
 //! prints the metrics of docs/tracking.md. The defaults are the published configuration.
@@ -73,6 +73,10 @@ pub struct Args {
     /// the start); for an uncalibrated gyro.
     #[arg(long)]
     gyro_bias_from_rest: bool,
+    /// ESKF: smooth the whole run offline (forward filter, then a backward RTS pass; about
+    /// 1.4 kB of memory per sample, at most 1,000,000 samples).
+    #[arg(long)]
+    smooth: bool,
     /// Reference trajectory (CSV with x y z, one row per input sample, or with t: interpolated).
     #[arg(long)]
     reference: Option<PathBuf>,
@@ -99,8 +103,27 @@ fn config(args: &Args) -> Result<TrackConfig> {
         bail!("--zaru and --mag-heading apply to --filter eskf only");
     }
     cfg.gyro_bias_from_rest = args.gyro_bias_from_rest;
-    let thr = args.threshold;
-    if let Some(d) = args.detector {
+    set_detector(&mut cfg, args.detector, args.threshold)?;
+    Ok(cfg)
+}
+
+/// The tracker configuration for a filter and detector choice with their defaults (what
+/// `basestation run --track` uses).
+pub fn config_for(filter: FilterArg, detector: Option<DetectorArg>) -> Result<TrackConfig> {
+    let mut cfg = match filter {
+        FilterArg::Eskf => TrackConfig::default(),
+        FilterArg::Paper => TrackConfig::paper(),
+    };
+    set_detector(&mut cfg, detector, None)?;
+    Ok(cfg)
+}
+
+fn set_detector(
+    cfg: &mut TrackConfig,
+    detector: Option<DetectorArg>,
+    thr: Option<f64>,
+) -> Result<()> {
+    if let Some(d) = detector {
         cfg.detector = match d {
             DetectorArg::Adaptive => {
                 if thr.is_some() {
@@ -131,7 +154,7 @@ fn config(args: &Args) -> Result<TrackConfig> {
             _ => bail!("--threshold needs a fixed-threshold --detector"),
         }
     }
-    Ok(cfg)
+    Ok(())
 }
 
 /// Applies the calibration's temperature-drift and triad sections to accel, gyro and mag, in
@@ -252,7 +275,7 @@ fn interpolate(t: &[f64], p: &[Vector3<f64>], at: f64) -> Vector3<f64> {
     }
 }
 
-fn write_trajectory(path: &Path, tr: &Track, cfg: &TrackConfig) -> Result<()> {
+fn write_trajectory(path: &Path, tr: &Track, cfg: &TrackConfig, smoothed: bool) -> Result<()> {
     let mut out = Recording::new();
     out.set_meta(
         "frame",
@@ -260,8 +283,14 @@ fn write_trajectory(path: &Path, tr: &Track, cfg: &TrackConfig) -> Result<()> {
     );
     out.set_meta("filter", format!("{:?}", cfg.filter));
     out.set_meta("detector", format!("{:?}", cfg.detector));
+    out.set_meta("smoothed", format!("{smoothed}"));
     out.set_meta("rate_hz", format!("{:.3}", tr.report.rate_hz));
-    let s = &tr.states;
+    write_states(out, &tr.states, path)
+}
+
+/// Writes navigation states as the trajectory CSV (`t,x,y,z,vx,vy,vz,qw,qx,qy,qz,stance`) with
+/// the metadata already set on `out`.
+pub fn write_states(mut out: Recording, s: &[NavState], path: &Path) -> Result<()> {
     let col = |f: &dyn Fn(&NavState) -> f64| s.iter().map(f).collect::<Vec<f64>>();
     out.push_column("t", col(&|x| x.t))?;
     out.push_column("x", col(&|x| x.pos.x))?;
@@ -388,7 +417,12 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let rec = crate::input::load(&args.input)?;
     let imu = samples(&rec, args.calibration.as_deref())?;
     // ekf errors name the 0-based sample index; say which data row that is.
-    let tr = track::track(&imu, &cfg).map_err(|e| {
+    let tracked = if args.smooth {
+        track::track_smoothed(&imu, &cfg)
+    } else {
+        track::track(&imu, &cfg)
+    };
+    let tr = tracked.map_err(|e| {
         let row = match &e {
             ekf::Error::NonFinite { index, .. } | ekf::Error::NonIncreasingTime { index, .. } => {
                 format!(
@@ -400,7 +434,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         };
         anyhow::anyhow!("{}: {e}{row}", args.input.display())
     })?;
-    write_trajectory(&args.out, &tr, &cfg)?;
+    write_trajectory(&args.out, &tr, &cfg, args.smooth)?;
     let r = &tr.report;
     println!(
         "{} samples at {:.1} Hz, g = {:.4} m/s², stance {:.0} %, {} gaps ({:.3} s), {} repeated rows; wrote {}",
@@ -441,9 +475,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let filter = match args.filter {
-            FilterArg::Eskf => "ESKF",
-            FilterArg::Paper => "paper filter",
+        let filter = match (args.filter, args.smooth) {
+            (FilterArg::Eskf, false) => "ESKF",
+            (FilterArg::Eskf, true) => "ESKF + RTS smoother",
+            (FilterArg::Paper, _) => "paper filter",
         };
         let fig = TrackFigure {
             title: format!("{name}: {filter}"),

@@ -4,8 +4,10 @@
 //! one processing thread decodes, records and collects. Live sources never block on a full
 //! queue (they drop and count), replayed and simulated sources wait (no loss).
 
+pub mod correct;
 pub mod engine;
 pub mod feed;
+pub mod live;
 pub mod net;
 pub mod replay;
 pub mod serial;

@@ -56,16 +56,37 @@ fn replay_bin(feed: &Feed, path: &Path, label: String) {
 }
 
 fn replay_mcap(feed: &Feed, path: &Path, label: String) {
-    let id = feed.open(label.clone());
-    let result = recording::mcap::for_each_raw(
+    // One stream per recorded receiver, opened in the order their bytes first appear, which is
+    // the order the live daemon numbered them: the replay keeps every receiver's devices apart.
+    let mut streams: std::collections::BTreeMap<u32, super::feed::StreamId> = Default::default();
+    let result = recording::mcap::for_each_raw_by_receiver(
         path,
-        |log_time_ns, bytes| {
-            if !feed.stopping() {
-                feed.replay(id, log_time_ns as f64 * 1e-9, bytes.to_vec());
+        |receiver, log_time_ns, bytes| {
+            if feed.stopping() {
+                return;
             }
+            let id = *streams.entry(receiver).or_insert_with(|| {
+                feed.open(if receiver == 0 {
+                    label.clone()
+                } else {
+                    format!("{label} receiver {receiver}")
+                })
+            });
+            feed.replay(id, log_time_ns as f64 * 1e-9, bytes.to_vec());
         },
         |_name, _meta| {},
     );
     let reason = result.err().map(|e| format!("{e}"));
-    feed.close(id, reason);
+    if streams.is_empty() {
+        // Still announce the file, so that an empty recording shows up as a stream that ended.
+        streams.insert(0, feed.open(label));
+    }
+    let mut ids: Vec<_> = streams.into_values().collect();
+    let last = ids.pop();
+    for id in ids {
+        feed.close(id, None);
+    }
+    if let Some(id) = last {
+        feed.close(id, reason);
+    }
 }

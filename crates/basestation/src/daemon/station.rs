@@ -7,11 +7,15 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use pipeline::{Event, RecordingBuilder};
 use recording::mcap::ros2::{self, Header, Time};
-use recording::mcap::{Recorder, RecorderOptions, SessionInfo, TempSensor};
+use recording::mcap::{DeviceId, Recorder, RecorderOptions, SessionInfo, TempSensor};
 use serde::Serialize;
 
 use super::engine::Sink;
 use super::feed::StreamId;
+use super::live::{DeviceLive, Latency, LiveOptions};
+
+/// The host clock, s since the session started (the feed's clock).
+pub type Clock = std::sync::Arc<dyn Fn() -> f64 + Send + Sync>;
 
 /// Largest number of samples kept per device for the end-of-run tools (4 h at 640 Hz);
 /// beyond it samples are still recorded but no longer collected, and the summary says so.
@@ -36,6 +40,12 @@ pub struct LinkStats {
     pub packets_lost: u64,
     /// Radio packets the receivers rejected for a bad CRC (their own counters).
     pub receiver_crc_rejected: u64,
+    /// Poses the live trackers produced.
+    pub poses: u64,
+    /// Median frame-arrival → pose latency so far, s (live sources with `--track`).
+    pub pose_latency_p50_s: Option<f64>,
+    /// 99th percentile of that latency, s.
+    pub pose_latency_p99_s: Option<f64>,
 }
 
 /// Per-device collection.
@@ -68,6 +78,16 @@ pub struct Station {
     info_written: BTreeSet<(StreamId, u8)>,
     /// Recording statistics after finish.
     pub recorded_messages: u64,
+    /// Receiver number of each stream in the recording (0, 1, … in order of first bytes).
+    pub receivers: BTreeMap<StreamId, u32>,
+    live_opts: LiveOptions,
+    /// Live calibration / tracking state of each (stream, device).
+    pub live: BTreeMap<(StreamId, u8), DeviceLive>,
+    /// Frame arrival → pose latency (only measured when a clock is set).
+    pub latency: Latency,
+    clock: Option<Clock>,
+    /// Things worth telling the user that are not errors (tracker restarts, …).
+    pub notices: Vec<String>,
 }
 
 impl Station {
@@ -107,7 +127,98 @@ impl Station {
             frame_id: "imu".into(),
             info_written: BTreeSet::new(),
             recorded_messages: 0,
+            receivers: BTreeMap::new(),
+            live_opts: LiveOptions::default(),
+            live: BTreeMap::new(),
+            latency: Latency::default(),
+            clock: None,
+            notices: Vec::new(),
         })
+    }
+
+    /// Applies `opts` (calibration, tracking) to every device from now on. Fails when the
+    /// calibration cannot be inverted or the tracker configuration is invalid.
+    pub fn with_live(mut self, opts: LiveOptions) -> Result<Self> {
+        // Built once here so that a bad calibration fails the start, not the first sample.
+        DeviceLive::new(&opts, 640.0).context("live processing")?;
+        self.live_opts = opts;
+        Ok(self)
+    }
+
+    /// Measures frame-arrival → pose latency against `clock` (the clock that stamped the
+    /// bytes); without it no latency is measured (replayed files carry old time stamps).
+    pub fn with_latency_clock(mut self, clock: Clock) -> Self {
+        self.clock = Some(clock);
+        self
+    }
+
+    fn is_live(&self) -> bool {
+        self.live_opts.calibration.is_some() || self.live_opts.track.is_some()
+    }
+
+    /// The receiver number of `stream` in the recording (its order of first frame; what output
+    /// files and a replay call it).
+    pub fn receiver_of(&self, stream: StreamId) -> u32 {
+        self.receivers.get(&stream).copied().unwrap_or(stream)
+    }
+
+    fn device_id(&self, stream: StreamId, address: u8) -> DeviceId {
+        DeviceId {
+            receiver: self.receivers.get(&stream).copied().unwrap_or(0),
+            address,
+        }
+    }
+
+    fn live_device(&mut self, stream: StreamId, address: u8) -> Result<&mut DeviceLive> {
+        use std::collections::btree_map::Entry;
+        match self.live.entry((stream, address)) {
+            Entry::Occupied(e) => Ok(e.into_mut()),
+            Entry::Vacant(e) => Ok(e.insert(DeviceLive::new(&self.live_opts, 640.0)?)),
+        }
+    }
+
+    fn write_pose(&mut self, dev: DeviceId, ns: u64, seq: u32, p: &ekf::NavState) -> Result<()> {
+        if let Some(rec) = self.recorder.as_mut() {
+            let q = p.q_nb.quaternion();
+            let msg = ros2::PoseStamped {
+                header: Header {
+                    stamp: Time::from_ns((p.t.max(0.0) * 1e9) as u64),
+                    frame_id: "nav".into(),
+                },
+                pose: ros2::Pose {
+                    position: ros2::Point {
+                        x: p.pos.x,
+                        y: p.pos.y,
+                        z: p.pos.z,
+                    },
+                    orientation: ros2::Quaternion {
+                        x: q.i,
+                        y: q.j,
+                        z: q.k,
+                        w: q.w,
+                    },
+                },
+            };
+            rec.write_pose(dev, ns, seq, &msg)?;
+        }
+        Ok(())
+    }
+
+    /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
+    fn live_imu(&mut self, stream: StreamId, ns: u64, s: &pipeline::ImuSample) -> Result<()> {
+        let dev = self.device_id(stream, s.device);
+        let live = self.live_device(stream, s.device)?;
+        let (_, _, pose) = live.imu(s);
+        if let Some((p, keep)) = pose {
+            self.link.poses += 1;
+            if let Some(c) = &self.clock {
+                self.latency.record(c() - s.host_time_s);
+            }
+            if keep {
+                self.write_pose(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &p)?;
+            }
+        }
+        Ok(())
     }
 
     fn ns(&self, host_time_s: f64) -> u64 {
@@ -130,20 +241,22 @@ impl Sink for Station {
     fn raw(&mut self, stream: StreamId, host_time_s: f64, bytes: &[u8]) -> Result<()> {
         self.link.bytes += bytes.len() as u64;
         let ns = self.ns(host_time_s);
-        let Some(rec) = self.recorder.as_mut() else {
-            return Ok(());
-        };
         let pending = self.pending.entry(stream).or_default();
         pending.extend_from_slice(bytes);
-        if let Some(end) = pending.iter().rposition(|&b| b == 0) {
-            rec.write_raw(ns, &pending[..=end])?;
-            pending.drain(..=end);
-        }
         // A stream that never delimits is garbage; keep the hold-back bounded.
-        if pending.len() > 64 * 1024 {
-            rec.write_raw(ns, pending)?;
-            pending.clear();
+        let end = match pending.iter().rposition(|&b| b == 0) {
+            Some(end) => end + 1,
+            None if pending.len() > 64 * 1024 => pending.len(),
+            None => return Ok(()),
+        };
+        // Receivers are numbered when their first frame is written, so that the file order of
+        // the raw channels is their numbering and a replay numbers them the same way.
+        let next = self.receivers.len() as u32;
+        let receiver = *self.receivers.entry(stream).or_insert(next);
+        if let Some(rec) = self.recorder.as_mut() {
+            rec.write_raw_from(receiver, ns, &pending[..end])?;
         }
+        pending.drain(..end);
         Ok(())
     }
 
@@ -169,9 +282,13 @@ impl Sink for Station {
                     }
                 }
                 let header = self.header(s.t_s);
+                let dev = self.device_id(stream, s.device);
                 if let Some(rec) = self.recorder.as_mut() {
                     let msg = ros2::Imu::without_orientation(header, s.gyro_radps, s.accel_mps2);
-                    rec.write_imu(s.device, ns, (s.index & 0xFFFF_FFFF) as u32, &msg)?;
+                    rec.write_imu(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &msg)?;
+                }
+                if self.is_live() {
+                    self.live_imu(stream, ns, s)?;
                 }
             }
             Event::Aux(a) => {
@@ -180,7 +297,11 @@ impl Sink for Station {
                 {
                     c.builder.push(ev);
                 }
+                if self.is_live() {
+                    self.live_device(stream, a.device)?.aux(a);
+                }
                 let header = self.header(a.t_s);
+                let dev = self.device_id(stream, a.device);
                 if let Some(rec) = self.recorder.as_mut() {
                     let seq = (a.index & 0xFFFF_FFFF) as u32;
                     if let Some(m) = a.mag_ut {
@@ -193,7 +314,7 @@ impl Sink for Station {
                             },
                             magnetic_field_covariance: [0.0; 9],
                         };
-                        rec.write_mag(a.device, ns, seq, &msg)?;
+                        rec.write_mag(dev, ns, seq, &msg)?;
                     }
                     for (sensor, t) in [
                         (TempSensor::Mcu, a.temp_mcu_c),
@@ -205,12 +326,20 @@ impl Sink for Station {
                                 temperature: t,
                                 variance: 0.0,
                             };
-                            rec.write_temperature(a.device, sensor, ns, seq, &msg)?;
+                            rec.write_temperature(dev, sensor, ns, seq, &msg)?;
                         }
                     }
                 }
             }
             Event::Info { device, info } => {
+                if self.is_live() && info.sample_rate_hz > 0 {
+                    let opts = self.live_opts.clone();
+                    let live = self.live_device(stream, *device)?;
+                    if let Some(n) = live.set_rate(&opts, f64::from(info.sample_rate_hz))? {
+                        self.notices.push(format!("device {device}: {n}"));
+                    }
+                }
+                let dev = self.device_id(stream, *device);
                 if let Some(rec) = self.recorder.as_mut() {
                     let m = BTreeMap::from([
                         (
@@ -238,7 +367,7 @@ impl Sink for Station {
                     ]);
                     // Once per device and session is enough: INFO repeats every second.
                     if self.info_written.insert((stream, *device)) {
-                        rec.write_device_info(*device, m)?;
+                        rec.write_device_info(dev, m)?;
                     }
                 }
             }
@@ -261,6 +390,8 @@ impl Sink for Station {
             if host_time_s - self.last_stats_s >= 1.0 {
                 self.last_stats_s = host_time_s;
                 self.link.host_time_s = host_time_s;
+                self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
+                self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
                 rec.write_link_stats(ns, &self.link)?;
             }
             rec.maybe_flush(ns)?;
@@ -269,6 +400,25 @@ impl Sink for Station {
     }
 
     fn finish(&mut self) -> Result<()> {
+        // The trackers hold the last look-ahead's worth of poses back; they are output now.
+        let keys: Vec<(StreamId, u8)> = self.live.keys().copied().collect();
+        for (stream, address) in keys {
+            let dev = self.device_id(stream, address);
+            let rest = self
+                .live
+                .get_mut(&(stream, address))
+                .map(DeviceLive::finish)
+                .unwrap_or_default();
+            self.link.poses += rest.len() as u64;
+            for (p, keep) in rest {
+                if keep {
+                    let ns = self.ns(self.link.host_time_s);
+                    self.write_pose(dev, ns, 0, &p)?;
+                }
+            }
+        }
+        self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
+        self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
         if let Some(mut rec) = self.recorder.take() {
             let ns = self.ns(self.link.host_time_s);
             for (_, p) in std::mem::take(&mut self.pending) {

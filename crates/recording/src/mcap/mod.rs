@@ -21,7 +21,7 @@ use std::path::PathBuf;
 pub use inspect::{
     ChannelInfo, DoctorOptions, DoctorReport, Info, RecoverReport, doctor, info, recover,
 };
-pub use read::{RawRecording, for_each_raw, read_raw};
+pub use read::{RawRecording, for_each_raw, for_each_raw_by_receiver, read_raw};
 pub use scan::{
     CompressionStats, Issue, MAX_ISSUES, Place, ScanStats, Section, Severity, scan, scan_reader,
 };
@@ -37,12 +37,69 @@ pub const TOPIC_LINK_STATS: &str = "/link/stats";
 pub const META_SESSION: &str = "session";
 /// Name of the calibration metadata record (key `toml` holds the file text).
 pub const META_CALIBRATION: &str = "calibration";
-/// Prefix of the per-device metadata records (`device/<addr>`).
+/// Prefix of the per-device metadata records (`device/<addr>`, `device/rx<k>/<addr>`).
 pub const META_DEVICE_PREFIX: &str = "device/";
 
-/// The per-device topic `/imu/<addr>/<leaf>`.
-pub fn device_topic(address: u8, leaf: &str) -> String {
-    format!("/imu/{address}/{leaf}")
+/// The per-device topic `/imu/<addr>/<leaf>` of the first receiver, `/rx<k>/imu/<addr>/<leaf>`
+/// of receiver `k` ≥ 1 (device addresses are only unique per receiver).
+pub fn device_topic(device: DeviceId, leaf: &str) -> String {
+    format!(
+        "{}/imu/{}/{leaf}",
+        receiver_prefix(device.receiver),
+        device.address
+    )
+}
+
+/// The raw USB topic of receiver `k`: [`TOPIC_RAW`] for the first, `/rx<k>/usb/raw` after it.
+pub fn raw_topic(receiver: u32) -> String {
+    format!("{}{TOPIC_RAW}", receiver_prefix(receiver))
+}
+
+/// The receiver number of a raw topic written by [`raw_topic`], or `None` for other topics.
+pub fn raw_topic_receiver(topic: &str) -> Option<u32> {
+    if topic == TOPIC_RAW {
+        return Some(0);
+    }
+    let k = topic.strip_prefix("/rx")?.strip_suffix(TOPIC_RAW)?;
+    k.parse().ok().filter(|&k| k > 0)
+}
+
+fn receiver_prefix(receiver: u32) -> String {
+    if receiver == 0 {
+        String::new()
+    } else {
+        format!("/rx{receiver}")
+    }
+}
+
+/// A device as the recording knows it: the receiver that heard it (numbered from 0 in the order
+/// receivers first delivered bytes) and its radio address.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
+pub struct DeviceId {
+    /// Receiver number (0 = the first or only receiver).
+    pub receiver: u32,
+    /// Radio address of the device.
+    pub address: u8,
+}
+
+impl From<u8> for DeviceId {
+    /// A device of the first (or only) receiver.
+    fn from(address: u8) -> Self {
+        DeviceId {
+            receiver: 0,
+            address,
+        }
+    }
+}
+
+impl std::fmt::Display for DeviceId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.receiver == 0 {
+            write!(f, "{}", self.address)
+        } else {
+            write!(f, "rx{}/{}", self.receiver, self.address)
+        }
+    }
 }
 
 /// Largest record (or decompressed chunk) the reader accepts, bytes. Bounds memory on hostile

@@ -13,8 +13,8 @@ use serde::Serialize;
 
 use super::ros2::{self, MsgType};
 use super::{
-    Error, META_CALIBRATION, META_DEVICE_PREFIX, META_SESSION, RAW_ENCODING, Result,
-    TOPIC_LINK_STATS, TOPIC_RAW, device_topic,
+    DeviceId, Error, META_CALIBRATION, META_DEVICE_PREFIX, META_SESSION, RAW_ENCODING, Result,
+    TOPIC_LINK_STATS, device_topic, raw_topic,
 };
 
 /// Settings of a [`Recorder`].
@@ -25,7 +25,8 @@ pub struct RecorderOptions {
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
     pub flush_interval_ns: u64,
-    /// zstd level (0 = zstd's default, 3).
+    /// zstd level. Default 1: the daemon records hundreds of devices at once and level 1 halves
+    /// the compression time of zstd's default level 3 for a slightly larger file.
     pub compression_level: u32,
 }
 
@@ -34,7 +35,7 @@ impl Default for RecorderOptions {
         Self {
             chunk_size: 128 * 1024,
             flush_interval_ns: 1_000_000_000,
-            compression_level: 0,
+            compression_level: 1,
         }
     }
 }
@@ -151,12 +152,12 @@ pub struct Recorder<W: Write + Seek = BufWriter<File>> {
     path: PathBuf,
     writer: Option<Writer<W>>,
     opts: RecorderOptions,
-    raw_channel: u16,
-    raw_sequence: u32,
+    /// Raw channel id and sequence counter per receiver.
+    raw_channels: BTreeMap<u32, (u16, u32)>,
     stats_channel: Option<u16>,
     stats_sequence: u32,
     schemas: BTreeMap<&'static str, u16>,
-    channels: BTreeMap<(u8, Kind), u16>,
+    channels: BTreeMap<(DeviceId, Kind), u16>,
     buf: Vec<u8>,
     last_flush_ns: Option<u64>,
     stats: RecorderStats,
@@ -200,23 +201,11 @@ impl<W: Write + Seek> Recorder<W> {
                 metadata: session.to_metadata(),
             })
             .map_err(wrap)?;
-        let raw_meta = BTreeMap::from([
-            (
-                "content".to_string(),
-                "receiver USB bytes as read: COBS frames, each ended by 0x00 (docs/protocol)"
-                    .to_string(),
-            ),
-            ("protocol_version".to_string(), "1".to_string()),
-        ]);
-        let raw_channel = writer
-            .add_channel(0, TOPIC_RAW, RAW_ENCODING, &raw_meta)
-            .map_err(wrap)?;
-        Ok(Self {
+        let mut rec = Self {
             path,
             writer: Some(writer),
             opts,
-            raw_channel,
-            raw_sequence: 0,
+            raw_channels: BTreeMap::new(),
             stats_channel: None,
             stats_sequence: 0,
             schemas: BTreeMap::new(),
@@ -224,7 +213,33 @@ impl<W: Write + Seek> Recorder<W> {
             buf: Vec::with_capacity(512),
             last_flush_ns: None,
             stats: RecorderStats::default(),
-        })
+        };
+        // The first receiver's raw channel exists from the start, so that a recording of a
+        // silent receiver still says what it would have held.
+        rec.raw_channel(0)?;
+        Ok(rec)
+    }
+
+    fn raw_channel(&mut self, receiver: u32) -> Result<(u16, u32)> {
+        if let Some(&c) = self.raw_channels.get(&receiver) {
+            return Ok(c);
+        }
+        let raw_meta = BTreeMap::from([
+            (
+                "content".to_string(),
+                "receiver USB bytes as read: COBS frames, each ended by 0x00 (docs/protocol)"
+                    .to_string(),
+            ),
+            ("protocol_version".to_string(), "1".to_string()),
+            ("receiver".to_string(), receiver.to_string()),
+        ]);
+        let topic = raw_topic(receiver);
+        let res = self
+            .writer()?
+            .add_channel(0, &topic, RAW_ENCODING, &raw_meta);
+        let id = res.map_err(|e| self.err(e))?;
+        self.raw_channels.insert(receiver, (id, 0));
+        Ok((id, 0))
     }
 
     fn err(&self, source: mcap::McapError) -> Error {
@@ -246,13 +261,20 @@ impl<W: Write + Seek> Recorder<W> {
     /// Records bytes read from the receiver, exactly as they arrived (any chunking), at host
     /// receive time `log_ns`.
     pub fn write_raw(&mut self, log_ns: u64, bytes: &[u8]) -> Result<()> {
+        self.write_raw_from(0, log_ns, bytes)
+    }
+
+    /// Records bytes read from receiver `receiver` (see [`raw_topic`](super::raw_topic)).
+    pub fn write_raw_from(&mut self, receiver: u32, log_ns: u64, bytes: &[u8]) -> Result<()> {
+        let (channel_id, sequence) = self.raw_channel(receiver)?;
         let header = MessageHeader {
-            channel_id: self.raw_channel,
-            sequence: self.raw_sequence,
+            channel_id,
+            sequence,
             log_time: log_ns,
             publish_time: log_ns,
         };
-        self.raw_sequence = self.raw_sequence.wrapping_add(1);
+        self.raw_channels
+            .insert(receiver, (channel_id, sequence.wrapping_add(1)));
         self.stats.raw_bytes += bytes.len() as u64;
         self.put(&header, Some(bytes))
     }
@@ -300,8 +322,8 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
-    fn device_channel(&mut self, address: u8, kind: Kind) -> Result<u16> {
-        if let Some(&id) = self.channels.get(&(address, kind)) {
+    fn device_channel(&mut self, device: DeviceId, kind: Kind) -> Result<u16> {
+        if let Some(&id) = self.channels.get(&(device, kind)) {
             return Ok(id);
         }
         let t = kind.msg_type();
@@ -316,23 +338,26 @@ impl<W: Write + Seek> Recorder<W> {
                 id
             }
         };
-        let topic = device_topic(address, kind.leaf());
-        let meta = BTreeMap::from([("device".to_string(), address.to_string())]);
+        let topic = device_topic(device, kind.leaf());
+        let meta = BTreeMap::from([
+            ("device".to_string(), device.address.to_string()),
+            ("receiver".to_string(), device.receiver.to_string()),
+        ]);
         let res = self.writer()?.add_channel(schema_id, &topic, "cdr", &meta);
         let id = res.map_err(|e| self.err(e))?;
-        self.channels.insert((address, kind), id);
+        self.channels.insert((device, kind), id);
         Ok(id)
     }
 
     fn write_ros<T: Serialize>(
         &mut self,
-        address: u8,
+        device: DeviceId,
         kind: Kind,
         log_ns: u64,
         sequence: u32,
         msg: &T,
     ) -> Result<()> {
-        let channel_id = self.device_channel(address, kind)?;
+        let channel_id = self.device_channel(device, kind)?;
         ros2::encode(msg, &mut self.buf).map_err(|source| Error::Cdr {
             what: kind.msg_type().name,
             source,
@@ -350,46 +375,46 @@ impl<W: Write + Seek> Recorder<W> {
     /// packet counter of the packet that carried it.
     pub fn write_imu(
         &mut self,
-        address: u8,
+        device: impl Into<DeviceId>,
         log_ns: u64,
         sequence: u32,
         msg: &ros2::Imu,
     ) -> Result<()> {
-        self.write_ros(address, Kind::Imu, log_ns, sequence, msg)
+        self.write_ros(device.into(), Kind::Imu, log_ns, sequence, msg)
     }
 
     /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
     pub fn write_mag(
         &mut self,
-        address: u8,
+        device: impl Into<DeviceId>,
         log_ns: u64,
         sequence: u32,
         msg: &ros2::MagneticField,
     ) -> Result<()> {
-        self.write_ros(address, Kind::Mag, log_ns, sequence, msg)
+        self.write_ros(device.into(), Kind::Mag, log_ns, sequence, msg)
     }
 
     /// Records a temperature (°C) on `/imu/<addr>/temperature` or `…/temperature_gyro`.
     pub fn write_temperature(
         &mut self,
-        address: u8,
+        device: impl Into<DeviceId>,
         sensor: TempSensor,
         log_ns: u64,
         sequence: u32,
         msg: &ros2::Temperature,
     ) -> Result<()> {
-        self.write_ros(address, Kind::Temp(sensor), log_ns, sequence, msg)
+        self.write_ros(device.into(), Kind::Temp(sensor), log_ns, sequence, msg)
     }
 
     /// Records a trajectory point (m) on `/imu/<addr>/pose`.
     pub fn write_pose(
         &mut self,
-        address: u8,
+        device: impl Into<DeviceId>,
         log_ns: u64,
         sequence: u32,
         msg: &ros2::PoseStamped,
     ) -> Result<()> {
-        self.write_ros(address, Kind::Pose, log_ns, sequence, msg)
+        self.write_ros(device.into(), Kind::Pose, log_ns, sequence, msg)
     }
 
     /// Records link statistics (any JSON object of counters) on `/link/stats`.
@@ -440,10 +465,11 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes the `device/<addr>` metadata record (firmware version, configuration, …).
     pub fn write_device_info(
         &mut self,
-        address: u8,
+        device: impl Into<DeviceId>,
         metadata: BTreeMap<String, String>,
     ) -> Result<()> {
-        self.write_metadata(&format!("{META_DEVICE_PREFIX}{address}"), metadata)
+        let d = device.into();
+        self.write_metadata(&format!("{META_DEVICE_PREFIX}{d}"), metadata)
     }
 
     /// Writes the `calibration` metadata record: the TOML text applied, and where it came from.

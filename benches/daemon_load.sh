@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Daemon load benchmark (issue 7): N simulated devices at 640 samples/s over loopback TCP into one
+# `basestation run` process doing decode, live calibration, live ZUPT tracking and MCAP recording.
+#
+#   benches/daemon_load.sh [N ...]        (default: 50 100 200 400 600 800 1000)
+#
+# Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder,
+# DETECTOR=shoe|adaptive (default adaptive, the tracker default), CORE (default 0) is the core
+# the daemon is pinned to; the generator runs on the other core(s).
+#
+# For each N it reports: whether every sample arrived (zero loss inside the daemon: no bytes
+# dropped at the queue, no sample missing on any device), the daemon's CPU use (user + sys over
+# the run, in cores) and per device, its peak RSS, and the p50/p99 latency from frame arrival to
+# pose output measured inside the daemon. The generator (crates/basestation/examples/loadgen.rs)
+# simulates the model's walk once and re-addresses its frames for every device.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+NS=("$@")
+[ ${#NS[@]} -eq 0 ] && NS=(50 100 200 400 600 800 1000)
+SECS=${SECONDS_PER_RUN:-20}
+CORE=${CORE:-0}
+DETECTOR=${DETECTOR:-adaptive}
+cargo build --release --locked -p basestation --bin basestation --example loadgen >&2
+TARGET=${CARGO_TARGET_DIR:-target}
+BIN=$TARGET/release/basestation
+GEN=$TARGET/release/examples/loadgen
+CAL=crates/basestation/tests/data/model_calibration.toml
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+OTHER=$(( CORE == 0 ? 1 : 0 ))
+echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}"
+printf '%6s %10s %9s %10s %11s %9s %9s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms
+PORT=7790
+for N in "${NS[@]}"; do
+  PORT=$((PORT + 1))
+  REC_ARGS=(--record "$WORK/load.mcap")
+  [ "${RECORD:-1}" = 0 ] && REC_ARGS=()
+  # The daemon runs a little longer than the generator so that the tail is processed.
+  taskset -c "$CORE" /usr/bin/time -v -o "$WORK/time.txt" \
+    "$BIN" run --quiet --source "tcp-listen:127.0.0.1:$PORT" --calibration "$CAL" --track \
+    --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
+    > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &
+  DPID=$!
+  sleep 0.5
+  taskset -c "$OTHER" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" \
+    2> "$WORK/gen.txt"
+  wait "$DPID"
+  python3 - "$N" "$SECS" "$WORK" <<'EOF'
+import re, sys
+n, secs, work = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+d = open(f"{work}/daemon.txt").read()
+t = open(f"{work}/time.txt").read()
+counts = [int(x) for x in re.findall(r"device \d+: (\d+) samples", d)]
+missing = sum(int(x) for x in re.findall(r"(\d+) missing in", d))
+dropped = re.search(r"(\d+) bytes dropped inside the daemon", d)
+expected = round(640 * secs)
+lossless = (len(counts) == n and all(c == expected for c in counts) and missing == 0
+            and dropped is None)
+user = float(re.search(r"User time \(seconds\): ([\d.]+)", t).group(1))
+sys_ = float(re.search(r"System time \(seconds\): ([\d.]+)", t).group(1))
+rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024
+lat = re.search(r"p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
+# CPU over the data period (the daemon idles for the extra seconds at the end).
+cores = (user + sys_) / secs
+samples = sum(counts)
+us = (user + sys_) / max(samples, 1) * 1e6
+print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f} {rss:9.0f} "
+      f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9}")
+if not lossless:
+    print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
+          f"dropped {dropped.group(1) if dropped else 0} bytes)")
+EOF
+done

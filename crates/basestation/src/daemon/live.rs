@@ -1,0 +1,184 @@
+//! Live per-device processing inside the daemon: the calibration applied to every sample and the
+//! ZUPT tracker run on the corrected samples, with the latency from frame arrival to pose.
+
+use anyhow::Result;
+use calib::file::CalibrationFile;
+use ekf::track::{OnlineTracker, PoseOut, TrackConfig};
+use pipeline::{AuxSample, ImuSample};
+
+use super::correct::Corrector;
+
+/// What the daemon does with each device's samples besides recording them.
+#[derive(Debug, Clone, Default)]
+pub struct LiveOptions {
+    /// Calibration applied to every sample (and to the tracker's input).
+    pub calibration: Option<CalibrationFile>,
+    /// Run the tracker with this configuration.
+    pub track: Option<TrackConfig>,
+    /// Record every k-th pose on `/imu/<addr>/pose` (1 = every sample). The full-rate
+    /// trajectory can always be recomputed from the raw channel with `track`.
+    pub pose_every: u32,
+}
+
+/// Trajectory points kept per device for the end-of-run summary and CSV (at the pose
+/// recording rate): 4 h at 64 Hz.
+pub const MAX_KEPT_POSES: usize = 4 * 3600 * 64;
+
+/// Latency histogram range: 1 µs … 60 s.
+const LATENCY_MAX_US: u64 = 60_000_000;
+
+/// Frame-arrival → pose latency, µs, and the poses counted.
+pub struct Latency {
+    // `None` only if the histogram could not be built (it cannot with these constant bounds).
+    hist: Option<hdrhistogram::Histogram<u64>>,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Self {
+            // 3 significant digits over 1 µs … 60 s: a fixed ~200 KiB, whatever the run length.
+            hist: hdrhistogram::Histogram::new_with_bounds(1, LATENCY_MAX_US, 3).ok(),
+        }
+    }
+}
+
+impl Latency {
+    /// Adds one latency, s.
+    pub fn record(&mut self, seconds: f64) {
+        let us = (seconds.max(0.0) * 1e6).round() as u64;
+        if let Some(h) = self.hist.as_mut() {
+            h.saturating_record(us.clamp(1, LATENCY_MAX_US));
+        }
+    }
+
+    /// Number of latencies recorded.
+    pub fn count(&self) -> u64 {
+        self.hist.as_ref().map_or(0, |h| h.len())
+    }
+
+    /// The `q` quantile (0–1), s; `None` when nothing was recorded.
+    pub fn quantile_s(&self, q: f64) -> Option<f64> {
+        let h = self.hist.as_ref().filter(|h| h.len() > 0)?;
+        Some(h.value_at_quantile(q) as f64 * 1e-6)
+    }
+
+    /// The largest latency, s.
+    pub fn max_s(&self) -> Option<f64> {
+        let h = self.hist.as_ref().filter(|h| h.len() > 0)?;
+        Some(h.max() as f64 * 1e-6)
+    }
+}
+
+/// One device's live state.
+pub struct DeviceLive {
+    /// The calibration's corrector, if a calibration is applied.
+    pub corrector: Option<Corrector>,
+    /// The tracker, if tracking.
+    pub tracker: Option<OnlineTracker>,
+    /// Poses produced.
+    pub poses: u64,
+    /// Every `pose_every`-th pose, for the summary and CSV (at most [`MAX_KEPT_POSES`]).
+    pub trajectory: Vec<PoseOut>,
+    /// Samples the tracker refused (non-finite, time going back), with the last reason.
+    pub tracker_rejected: u64,
+    /// The last reason the tracker refused a sample.
+    pub last_rejection: Option<String>,
+    last_mag: Option<[f64; 3]>,
+    pose_every: u64,
+    /// Sample rate the tracker was built for, Hz.
+    pub rate_hz: f64,
+}
+
+impl DeviceLive {
+    /// A device's state under `opts` at the nominal `rate_hz`.
+    pub fn new(opts: &LiveOptions, rate_hz: f64) -> Result<Self> {
+        let corrector = opts.calibration.as_ref().map(Corrector::new).transpose()?;
+        let tracker = match &opts.track {
+            Some(cfg) => Some(OnlineTracker::new(cfg, rate_hz)?),
+            None => None,
+        };
+        Ok(Self {
+            corrector,
+            tracker,
+            poses: 0,
+            trajectory: Vec::new(),
+            tracker_rejected: 0,
+            last_rejection: None,
+            last_mag: None,
+            pose_every: u64::from(opts.pose_every.max(1)),
+            rate_hz,
+        })
+    }
+
+    /// The device announced its sample rate (INFO packet). A tracker built for another rate is
+    /// rebuilt if it has produced nothing yet; returns a notice when it had already started.
+    pub fn set_rate(&mut self, opts: &LiveOptions, rate_hz: f64) -> Result<Option<String>> {
+        if (rate_hz - self.rate_hz).abs() < 1e-9 || self.tracker.is_none() {
+            return Ok(None);
+        }
+        let old = self.rate_hz;
+        self.rate_hz = rate_hz;
+        let started = self.tracker.as_ref().is_some_and(|t| t.samples_in() > 0);
+        if let Some(cfg) = &opts.track {
+            self.tracker = Some(OnlineTracker::new(cfg, rate_hz)?);
+            self.poses = 0;
+            self.trajectory.clear();
+        }
+        Ok(started.then(|| {
+            format!(
+                "the device runs at {rate_hz} Hz, not the assumed {old} Hz: its tracker restarted"
+            )
+        }))
+    }
+
+    /// Takes an auxiliary reading: the temperature for the drift model, the field for the
+    /// tracker's next sample.
+    pub fn aux(&mut self, a: &AuxSample) {
+        if let (Some(c), Some(t)) = (self.corrector.as_mut(), a.temp_mcu_c) {
+            c.set_temperature(t);
+        }
+        self.last_mag = a
+            .mag_ut
+            .map(|m| self.corrector.as_ref().map_or(m, |c| c.mag(m)));
+    }
+
+    /// Corrects one sample and runs the tracker on it; returns the corrected sample and the
+    /// pose that came out (delayed by the detector's look-ahead), with whether it is one of
+    /// the recorded (every `pose_every`-th) poses.
+    pub fn imu(&mut self, s: &ImuSample) -> ([f64; 3], [f64; 3], Option<(PoseOut, bool)>) {
+        let (a, g) = match self.corrector.as_mut() {
+            Some(c) => c.imu(s.accel_mps2, s.gyro_radps),
+            None => (s.accel_mps2, s.gyro_radps),
+        };
+        let Some(trk) = self.tracker.as_mut() else {
+            return (a, g, None);
+        };
+        match trk.push(s.t_s, a, g, self.last_mag.take()) {
+            Ok(Some(p)) => (a, g, Some(self.take_pose(p))),
+            Ok(None) => (a, g, None),
+            Err(e) => {
+                self.tracker_rejected += 1;
+                self.last_rejection = Some(e.to_string());
+                (a, g, None)
+            }
+        }
+    }
+
+    fn take_pose(&mut self, p: PoseOut) -> (PoseOut, bool) {
+        let keep = self.poses % self.pose_every == 0;
+        self.poses += 1;
+        if keep && self.trajectory.len() < MAX_KEPT_POSES {
+            self.trajectory.push(p);
+        }
+        (p, keep)
+    }
+
+    /// End of the stream: the poses still held back by the detector's look-ahead.
+    pub fn finish(&mut self) -> Vec<(PoseOut, bool)> {
+        let mut out = Vec::new();
+        while let Some(Ok(Some(p))) = self.tracker.as_mut().map(OnlineTracker::finish) {
+            out.push(self.take_pose(p));
+        }
+        out
+    }
+}
