@@ -3,12 +3,15 @@
 //! `taus="octave"` within Stable32's stop ratio) and prints one JSON object with the wall time of
 //! the computation (phase conversion included, file reading excluded) and the results.
 //!
-//! Usage: `bench_oadev FILE.f64 RATE_HZ [REPEATS] [--m 1,2,4,...]`
+//! `--baseline` restricts the kernels to baseline x86-64 codegen (SSE2), i.e. what a CPU without
+//! AVX2/FMA runs; by default the fastest supported kernels are picked at run time.
+//!
+//! Usage: `bench_oadev FILE.f64 RATE_HZ [REPEATS] [--m 1,2,4,...] [--baseline]`
 
 use std::io::Read;
 use std::time::Instant;
 
-use allan::{Deviation, Phase};
+use allan::{Deviation, Phase, Simd};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -24,6 +27,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|i| args.get(i + 1))
         .map(|s| s.split(',').map(str::parse).collect::<Result<_, _>>())
         .transpose()?;
+    let simd = if args.iter().any(|a| a == "--baseline") {
+        Simd::Baseline
+    } else {
+        Simd::Auto
+    };
     let mut best = f64::INFINITY;
     let mut out = Vec::new();
     let mut phase_seconds = f64::INFINITY;
@@ -39,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .take_while(|&m| m <= (phase.len() - 1) / 4)
                 .collect()
         });
-        out = allan::analysis::deviations(&phase, Deviation::Oadev, &ms);
+        out = allan::analysis::deviations_with(&phase, Deviation::Oadev, &ms, simd);
         let total = t.elapsed().as_secs_f64();
         if total < best {
             best = total;
@@ -53,7 +61,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ns: Vec<String> = out.iter().map(|(_, n, _)| n.to_string()).collect();
     let devs: Vec<String> = out.iter().map(|(_, _, d)| format!("{d:.17e}")).collect();
     println!(
-        "{{\"seconds\": {best}, \"phase_seconds\": {phase_seconds}, \"taus\": [{}], \"ns\": [{}], \"devs\": [{}]}}",
+        "{{\"seconds\": {best}, \"phase_seconds\": {phase_seconds}, \"simd\": \"{}\", \"taus\": [{}], \"ns\": [{}], \"devs\": [{}]}}",
+        simd.resolved_name(),
         taus.join(","),
         ns.join(","),
         devs.join(",")

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::edf;
 use crate::estimators::{self, Deviation};
+use crate::kernels::Simd;
 use crate::noise_id;
 use crate::phase::Phase;
 use crate::taus::TauGrid;
@@ -177,8 +178,18 @@ pub fn analyse(
 
 /// Deviation values only (no intervals), e.g. for benchmarks: `(m, n, deviation)` per factor.
 pub fn deviations(phase: &Phase, dev: Deviation, factors: &[usize]) -> Vec<(usize, usize, f64)> {
+    deviations_with(phase, dev, factors, Simd::Auto)
+}
+
+/// [`deviations`] with an explicit instruction-set choice for the OADEV kernel.
+pub fn deviations_with(
+    phase: &Phase,
+    dev: Deviation,
+    factors: &[usize],
+    simd: Simd,
+) -> Vec<(usize, usize, f64)> {
     if dev == Deviation::Oadev {
-        return estimators::oadev_variances(phase, factors, &mut |_, _| {})
+        return estimators::oadev_variances_with(phase, factors, simd, &mut |_, _| {})
             .into_iter()
             .zip(factors)
             .filter_map(|(r, &m)| r.map(|(v, n)| (m, n, v.sqrt())))

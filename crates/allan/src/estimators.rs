@@ -1,17 +1,19 @@
-//! The variance estimators, each one O(N) pass over the phase per averaging factor m, reading the
-//! phase in place (no copy per τ).
+//! The variance estimators, reading the phase in place (no copy per τ): one O(N) pass per
+//! averaging factor m, except OADEV, which sums all factors together in a few cache-blocked passes.
 //!
 //! Definitions follow NIST SP 1065 (Riley 2008) §5.2, with x the phase and τ = m τ₀:
-//! * ADEV (non-overlapping) / OADEV: σ² = Σ (x[i+2m] − 2x[i+m] + x[i])² / (2 n τ²), i stepping by m
+//! * ADEV (non-overlapping) / OADEV: `σ² = Σ (x[i+2m] − 2x[i+m] + x[i])² / (2 n τ²)`, i stepping by m
 //!   or by 1; n = number of terms.
-//! * MDEV: σ² = Σᵢ (Σ_{j=i}^{i+m−1} x[j+2m] − 2x[j+m] + x[j])² / (2 m² τ² n).
-//! * HDEV / OHDEV: σ² = Σ (x[i+3m] − 3x[i+2m] + 3x[i+m] − x[i])² / (6 n τ²).
+//! * MDEV: `σ² = Σᵢ (Σ_{j=i}^{i+m−1} x[j+2m] − 2x[j+m] + x[j])² / (2 m² τ² n)`.
+//! * HDEV / OHDEV: `σ² = Σ (x[i+3m] − 3x[i+2m] + 3x[i+m] − x[i])² / (6 n τ²)`.
 //! * TOTDEV: OADEV terms over the record extended by reflection at both ends, n = N − 2
 //!   (SP 1065 eq. 25).
 
 use serde::{Deserialize, Serialize};
 
+use crate::kernels::{self, Kernels, Simd, WithKernels};
 use crate::phase::{CompensatedSum, Phase};
+use crate::sweep::OadevSums;
 
 /// Which deviation to compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -90,59 +92,36 @@ impl Deviation {
     }
 }
 
-/// Sum of squares of the second differences x[i+2m] − 2x[i+m] + x[i] for i = 0, s, 2s, … (n terms).
-///
-/// Eight independent accumulators let the compiler keep the loop in vector registers; the
-/// reassociation changes the result only at the 1e-16 relative level.
-fn second_diff_sq_sum(x: &[f64], m: usize, n: usize, stride: usize) -> f64 {
-    if stride == 1 {
-        let a = &x[..n];
-        let b = &x[m..m + n];
-        let c = &x[2 * m..2 * m + n];
-        let mut acc = [0.0f64; 8];
-        let mut ca = a.chunks_exact(8);
-        let mut cb = b.chunks_exact(8);
-        let mut cc = c.chunks_exact(8);
-        for ((a8, b8), c8) in (&mut ca).zip(&mut cb).zip(&mut cc) {
-            for k in 0..8 {
-                let d = c8[k] - 2.0 * b8[k] + a8[k];
-                acc[k] += d * d;
-            }
-        }
-        let mut tail = 0.0;
-        for ((&a1, &b1), &c1) in ca
-            .remainder()
-            .iter()
-            .zip(cb.remainder())
-            .zip(cc.remainder())
-        {
-            let d = c1 - 2.0 * b1 + a1;
-            tail += d * d;
-        }
-        acc.iter().sum::<f64>() + tail
-    } else {
-        (0..n)
-            .map(|k| {
-                let i = k * stride;
-                let d = x[i + 2 * m] - 2.0 * x[i + m] + x[i];
-                d * d
-            })
-            .sum()
-    }
+/// Sum of squares of the second differences x[i+2m] − 2x[i+m] + x[i] for i = 0, m, 2m, … (n terms,
+/// the non-overlapping ADEV; OADEV goes through [`crate::kernels`]).
+fn strided_second_diff_sq_sum(x: &[f64], m: usize, n: usize) -> f64 {
+    (0..n)
+        .map(|k| {
+            let i = k * m;
+            let d = x[i + 2 * m] - 2.0 * x[i + m] + x[i];
+            d * d
+        })
+        .sum()
 }
 
-/// Block length (phase points) of [`oadev_variances`]: the segments touched by all τ of one block
-/// (≈ 2 per τ, 16 KiB each) stay in cache, so for octave-like grids, where x[i+2m] of one τ is
-/// x[i+m'] of the next, every phase value comes from memory about once per block instead of up
-/// to three times per τ.
-const BLOCK: usize = 2048;
-
-/// Overlapping Allan variances for all `factors` in one blocked pass over the phase.
-/// Returns `(variance, n)` per factor (`None` where m leaves no term); `progress(done, total)` is
-/// called per block with phase points processed.
+/// Overlapping Allan variances for all `factors` in a few cache-blocked passes over the phase
+/// (docs/allan.md, Speed), with the fastest kernels the CPU supports ([`oadev_variances_with`]
+/// to choose). Returns `(variance, n)` per factor (`None` where m leaves no term);
+/// `progress(done, total)` is called every few blocks with the terms summed so far.
 pub fn oadev_variances(
     phase: &Phase,
     factors: &[usize],
+    progress: &mut dyn FnMut(u64, u64),
+) -> Vec<Option<(f64, usize)>> {
+    oadev_variances_with(phase, factors, Simd::Auto, progress)
+}
+
+/// [`oadev_variances`] with an explicit instruction-set choice (e.g. [`Simd::Baseline`] to
+/// measure or reproduce the portable path).
+pub fn oadev_variances_with(
+    phase: &Phase,
+    factors: &[usize],
+    simd: Simd,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Vec<Option<(f64, usize)>> {
     let x = phase.values();
@@ -150,24 +129,15 @@ pub fn oadev_variances(
         .iter()
         .map(|&m| Deviation::Oadev.term_count(x.len(), m))
         .collect();
-    let max_n = counts.iter().copied().max().unwrap_or(0);
-    let mut sums = vec![0.0f64; factors.len()];
-    let mut start = 0;
-    while start < max_n {
-        let end_block = (start + BLOCK).min(max_n);
-        for (j, &m) in factors.iter().enumerate() {
-            let n = counts[j];
-            if n <= start {
-                continue;
-            }
-            let end = end_block.min(n);
-            sums[j] += second_diff_sq_sum(&x[start..], m, end - start, 1);
-        }
-        start = end_block;
-        if start % (BLOCK * 256) == 0 || start == max_n {
-            progress(start as u64, max_n as u64);
-        }
-    }
+    let sums = kernels::dispatch(
+        simd,
+        OadevSums {
+            x,
+            factors,
+            counts: &counts,
+            progress,
+        },
+    );
     factors
         .iter()
         .zip(counts.iter().zip(&sums))
@@ -178,6 +148,23 @@ pub fn oadev_variances(
             })
         })
         .collect()
+}
+
+/// One factor's overlapping sum (the single-τ [`variance`] path).
+struct OneOadev<'a> {
+    x: &'a [f64],
+    m: usize,
+    n: usize,
+}
+
+impl WithKernels for OneOadev<'_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn run<K: Kernels>(self, k: K) -> f64 {
+        let (x, m, n) = (self.x, self.m, self.n);
+        k.second_diff_sq_sum(&x[..n], &x[m..m + n], &x[2 * m..2 * m + n])
+    }
 }
 
 /// Sum of squares of third differences x[i+3m] − 3x[i+2m] + 3x[i+m] − x[i].
@@ -272,8 +259,10 @@ pub fn variance(phase: &Phase, dev: Deviation, m: usize) -> Option<(f64, usize)>
     let tau = m as f64 * phase.tau0();
     let tau2 = tau * tau;
     let var = match dev {
-        Deviation::Oadev => second_diff_sq_sum(x, m, n, 1) / (2.0 * n as f64 * tau2),
-        Deviation::Adev => second_diff_sq_sum(x, m, n, m) / (2.0 * n as f64 * tau2),
+        Deviation::Oadev => {
+            kernels::dispatch(Simd::Auto, OneOadev { x, m, n }) / (2.0 * n as f64 * tau2)
+        }
+        Deviation::Adev => strided_second_diff_sq_sum(x, m, n) / (2.0 * n as f64 * tau2),
         Deviation::Mdev => {
             let mf = m as f64;
             mod_sq_sum(x, m, n) / (2.0 * mf * mf * tau2 * n as f64)

@@ -7,8 +7,10 @@
 //! samples and a sample interval.
 //!
 //! Memory: a [`Phase`] holds one f64 per sample (built in place from the rate buffer); every
-//! estimator reads it in place, one O(N) pass per τ, so no copy is made per τ and the peak is the
-//! input array plus O(number of τ).
+//! estimator reads it in place, so no copy is made per τ and the peak is the input array plus
+//! O(number of τ). Overlapping ADEV sums all τ together in a few cache-blocked passes
+//! (`sweep`), with AVX2/FMA kernels picked at run time where the CPU has them ([`kernels`],
+//! [`Simd`]); other estimators make one O(N) pass per τ.
 //!
 //! ```
 //! use allan::{Phase, TauGrid, analysis::{analyse, Options}};
@@ -22,13 +24,16 @@
 pub mod analysis;
 pub mod edf;
 pub mod estimators;
+pub mod kernels;
 pub mod noise_id;
 pub mod params;
 pub mod phase;
+mod sweep;
 pub mod taus;
 
 pub use analysis::{Curve, NoiseModel, Options, Point, analyse};
 pub use estimators::Deviation;
+pub use kernels::Simd;
 pub use params::{NoiseParams, extract};
 pub use phase::{DataKind, Phase, RateCollector};
 pub use taus::TauGrid;

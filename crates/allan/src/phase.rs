@@ -89,9 +89,56 @@ fn blocked_sum(values: &[f64], f: impl Fn(f64) -> f64) -> f64 {
     total.value()
 }
 
+/// Rate samples per chain of [`prefix_sum_in_place`]; [`CHAINS`] of them make one [`BLOCK`].
+const SUB: usize = BLOCK / CHAINS;
+/// Independent running sums per block: one sum is a chain of dependent additions (one per
+/// adder latency); four run in parallel on the adder ports.
+const CHAINS: usize = 4;
+
+/// Replaces `y[k]` by x[k] = Σ_{j<k} (y_j − μ)·τ0 in place and returns x[len] (the sum of all).
+///
+/// Two-level sums as in [`blocked_sum`]: within a sub-block of [`SUB`] samples a plain running sum
+/// (error ε times the small sub-block partial sums), the sub-block starts from a compensated sum
+/// of everything before, so the error of x stays O(ε·|x|) over millions of samples. Each sample is
+/// read before its slot is overwritten, so no second array is needed.
+fn prefix_sum_in_place(y: &mut [f64], mu: f64, tau0: f64) -> f64 {
+    let term = |v: f64| (v - mu) * tau0;
+    let mut prefix = CompensatedSum::default();
+    let (blocks, tail) = y.as_chunks_mut::<BLOCK>();
+    for block in blocks {
+        let (subs, _) = block.as_chunks_mut::<SUB>();
+        let mut base = [0.0f64; CHAINS];
+        for (b, sub) in base.iter_mut().zip(subs.iter()) {
+            *b = prefix.value();
+            prefix.add(blocked_sum(sub, term));
+        }
+        let mut local = [0.0f64; CHAINS];
+        // Step j advances every chain by one sample: the index runs across the sub-blocks on
+        // purpose, so the iterator form clippy suggests does not apply.
+        #[allow(clippy::needless_range_loop)]
+        for j in 0..SUB {
+            for c in 0..CHAINS {
+                let v = subs[c][j];
+                subs[c][j] = base[c] + local[c];
+                local[c] += term(v);
+            }
+        }
+    }
+    let base = prefix.value();
+    let mut local = 0.0;
+    for slot in tail.iter_mut() {
+        let v = *slot;
+        *slot = base + local;
+        local += term(v);
+    }
+    prefix.add(local);
+    prefix.value()
+}
+
 impl Phase {
     /// Builds phase from rate (frequency) samples taken every `tau0` seconds, consuming the buffer so
-    /// that no second array is needed: the conversion happens in place (peak memory = the input).
+    /// that no second array is needed: the conversion happens in place (peak memory = the input;
+    /// give the vector capacity for one more element to avoid a reallocation).
     pub fn from_rate_vec(mut y: Vec<f64>, tau0: f64) -> Result<Self, Error> {
         check_tau0(tau0)?;
         if y.len() < 2 {
@@ -100,30 +147,20 @@ impl Phase {
                 need: 2,
             });
         }
-        check_finite(&y)?;
         let n = y.len();
-        let mu = blocked_sum(&y, |v| v) / n as f64;
-        // S = Σ (y − μ)·τ0 (≈ 0, but not exactly in floating point).
-        let s_total = blocked_sum(&y, |v| (v - mu) * tau0);
-        // x[k] = Σ_{j<k} (y_j − μ)·τ0 = S − R_k with the suffix sum R_k = Σ_{j≥k} (y_j − μ)·τ0.
-        // Walking backwards lets x[k+1] overwrite the already consumed y[k+1] in place, so the
-        // buffer just grows by one slot for x[0] = 0 (no second array, no memmove).
+        let total = blocked_sum(&y, |v| v);
+        // A NaN or infinity makes the sum non-finite, so the finiteness scan only runs then (it
+        // names the first bad sample); finite samples whose sum overflows are averaged scaled.
+        let mu = if total.is_finite() {
+            total / n as f64
+        } else {
+            check_finite(&y)?;
+            let inv_n = 1.0 / n as f64;
+            blocked_sum(&y, |v| v * inv_n)
+        };
         y.push(0.0);
-        let mut suffix = CompensatedSum::default();
-        let mut hi = n;
-        while hi > 0 {
-            let lo = hi.saturating_sub(BLOCK);
-            // x[k+1] = (S − R_hi) − (block part of R_{k+1}); then y[k] joins the suffix.
-            let base = s_total - suffix.value();
-            let mut local = 0.0;
-            for k in (lo..hi).rev() {
-                y[k + 1] = base - local;
-                local += (y[k] - mu) * tau0;
-            }
-            suffix.add(local);
-            hi = lo;
-        }
-        y[0] = 0.0;
+        let last = prefix_sum_in_place(&mut y[..n], mu, tau0);
+        y[n] = last;
         Ok(Self {
             x: y,
             tau0,
@@ -236,11 +273,55 @@ mod tests {
         assert_eq!(p.len(), 4);
     }
 
+    /// The blocked, multi-chain prefix sum equals a compensated sequential one across blocks and
+    /// the tail, within the worst case of plain summation over one sub-block ((SUB + 4) ε Σ|t|);
+    /// a misplaced or dropped term would be off by a whole |t| ≈ 1e-3.
+    #[test]
+    fn prefix_sum_matches_sequential_reference() {
+        let n = 3 * BLOCK + 37;
+        let mut state = 7u64;
+        let y: Vec<f64> = (0..n)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                0.25 + (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect();
+        let tau0 = 1.0 / 340.0;
+        let p = Phase::from_rate(&y, tau0).unwrap();
+        assert_eq!(p.len(), n + 1);
+        let mu = blocked_sum(&y, |v| v) / n as f64;
+        let mut exact = CompensatedSum::default();
+        let mut scale = 0.0f64;
+        for (k, &v) in y.iter().enumerate() {
+            let got = p.values()[k];
+            let want = exact.value();
+            let tol = 2.0 * (SUB + 4) as f64 * f64::EPSILON * scale;
+            assert!((got - want).abs() <= tol, "x[{k}]: {got} vs {want}");
+            let t = (v - mu) * tau0;
+            exact.add(t);
+            scale += t.abs();
+        }
+        let tol = 2.0 * (SUB + 4) as f64 * f64::EPSILON * scale;
+        assert!((p.values()[n] - exact.value()).abs() <= tol);
+    }
+
+    #[test]
+    fn huge_finite_samples_do_not_overflow_the_mean() {
+        let p = Phase::from_rate(&[1e308, 1e308, 1e308], 1.0).unwrap();
+        assert_eq!(p.values(), &[0.0, 0.0, 0.0, 0.0]);
+    }
+
     #[test]
     fn rejects_bad_input() {
         assert!(matches!(
             Phase::from_rate(&[1.0, f64::NAN, 2.0], 1.0),
             Err(Error::NonFinite { index: 1 })
+        ));
+        assert!(matches!(
+            Phase::from_rate(&[1.0, 2.0, f64::INFINITY, f64::NAN], 1.0),
+            Err(Error::NonFinite { index: 2 })
         ));
         assert!(Phase::from_rate(&[1.0, 2.0], 0.0).is_err());
         assert!(Phase::from_rate(&[1.0], 1.0).is_err());

@@ -30,6 +30,9 @@ struct Args {
     seconds: f64,
 }
 
+/// One device's frames: (send time s, encoded USB bytes).
+type DeviceFrames = Vec<(f64, Vec<u8>)>;
+
 /// One USB frame of the template device: its time offset and its decoded content.
 struct Template {
     t_s: f64,
@@ -83,7 +86,7 @@ fn template(seconds: f64) -> Result<Vec<Template>> {
 
 /// The template's frames re-addressed to `address`: (send time, encoded bytes) per frame;
 /// status frames only for the receiver's first device.
-fn device_stream(tpl: &[Template], address: u8, first: bool) -> Result<Vec<(f64, Vec<u8>)>> {
+fn device_stream(tpl: &[Template], address: u8, first: bool) -> Result<DeviceFrames> {
     let mut out = Vec::with_capacity(tpl.len());
     let mut radio = [0u8; 96];
     let mut wire = [0u8; 128];
@@ -109,7 +112,7 @@ fn device_stream(tpl: &[Template], address: u8, first: bool) -> Result<Vec<(f64,
     Ok(out)
 }
 
-fn send(addr: &str, devices: Vec<Vec<(f64, Vec<u8>)>>, start: Instant) -> Result<u64> {
+fn send(addr: &str, devices: Vec<DeviceFrames>, start: Instant) -> Result<u64> {
     let mut sock = TcpStream::connect(addr).with_context(|| format!("connecting {addr}"))?;
     sock.set_nodelay(true)?;
     let mut next = vec![0usize; devices.len()];
@@ -152,7 +155,7 @@ fn main() -> Result<()> {
     }
     let tpl = template(a.seconds)?;
     let samples_per_device: usize = tpl.iter().filter(|f| f.radio.is_some()).count();
-    let mut per_rx: Vec<Vec<Vec<(f64, Vec<u8>)>>> = (0..receivers).map(|_| Vec::new()).collect();
+    let mut per_rx: Vec<Vec<DeviceFrames>> = (0..receivers).map(|_| Vec::new()).collect();
     for d in 0..a.devices {
         let (rx, k) = (d % receivers, d / receivers);
         per_rx[rx].push(device_stream(&tpl, (k + 1) as u8, k == 0)?);

@@ -1,6 +1,8 @@
 //! Samples per second on one core: the ESKF with SHOE detection (fixed and adaptive threshold)
 //! and the paper's filter with its gyro-norm detector, on a real PyShoe trial (tests/data)
-//! repeated to 25 × 4,200 = 105,000 samples (8.75 min at 200 Hz).
+//! repeated to 25 × 4,200 = 105,000 samples (8.75 min at 200 Hz); also the default
+//! configuration pushed sample by sample through the online tracker, and with the offline RTS
+//! smoother.
 //!
 //! `cargo bench -p ekf --bench throughput -- --warm-up-time 1 --measurement-time 3`
 
@@ -9,7 +11,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ekf::ImuSample;
 use ekf::detect::Detector;
-use ekf::track::{self, TrackConfig};
+use ekf::track::{self, OnlineTracker, TrackConfig};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
@@ -61,6 +63,24 @@ fn bench(c: &mut Criterion) {
     let paper = TrackConfig::paper();
     g.bench_function("paper_gyro_norm", |b| {
         b.iter(|| track::track(black_box(&imu), &paper).map(|t| t.states.len()))
+    });
+    g.bench_function("online_eskf_adaptive_default", |b| {
+        b.iter(|| {
+            let mut trk = OnlineTracker::new(&eskf_adaptive, 200.0).unwrap();
+            let mut stance = 0usize;
+            for s in black_box(&imu) {
+                if let Some(st) = trk.push_sample(s).unwrap() {
+                    stance += usize::from(st.stance);
+                }
+            }
+            while let Some(st) = trk.finish().unwrap() {
+                stance += usize::from(st.stance);
+            }
+            stance
+        })
+    });
+    g.bench_function("eskf_adaptive_rts_smoothed", |b| {
+        b.iter(|| track::track_smoothed(black_box(&imu), &eskf_adaptive).map(|t| t.states.len()))
     });
     g.finish();
 }

@@ -8,8 +8,9 @@
 //! ```text
 //! cargo run --release -p ekf --example pyshoe_eval -- [--data DIR] [--xio DIR]
 //!     [--filter eskf|paper] [--detector adaptive|shoe|are|gyro] [--threshold X]
-//!     [--fraction F] [--span S] [--floor A] [--ceiling B] [--zaru STD] [--sweep]
+//!     [--fraction F] [--span S] [--floor A] [--ceiling B] [--zaru STD] [--sweep] [--smooth]
 //! ```
+//! `--smooth` runs the offline RTS smoother after the ESKF (`track::track_smoothed`).
 //! `--sweep` grid-searches the adaptive detector's global parameters on the 14 trials and
 //! reports leave-one-out results (parameters chosen on 13 trials, scored on the 14th).
 
@@ -121,6 +122,7 @@ struct Opts {
     xio: PathBuf,
     cfg: TrackConfig,
     sweep: bool,
+    smooth: bool,
 }
 
 fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
@@ -132,6 +134,7 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
     let mut ad = AdaptiveConfig::default();
     let mut eskf = EskfConfig::default();
     let mut sweep = false;
+    let mut smooth = false;
     let mut rest_bias = false;
     let mut hold = false;
     let mut paper = PaperConfig::default();
@@ -151,6 +154,7 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
             "--ceiling" => ad.ceiling = val()?.parse()?,
             "--zaru" => eskf.zaru_std = Some(val()?.parse()?),
             "--sweep" => sweep = true,
+            "--smooth" => smooth = true,
             "--rest-bias" => rest_bias = true,
             "--hold" => hold = true,
             "--static-tol" => paper.static_tol = val()?.parse()?,
@@ -201,6 +205,7 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
         xio,
         cfg,
         sweep,
+        smooth,
     })
 }
 
@@ -235,7 +240,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if o.sweep {
         return sweep(&trials, &o.cfg);
     }
-    println!("configuration: {:?}\n{:?}", o.cfg.filter, o.cfg.detector);
+    println!(
+        "configuration: {:?}\n{:?}\nsmoothed: {}",
+        o.cfg.filter, o.cfg.detector, o.smooth
+    );
+    let run = |imu: &[ImuSample]| {
+        if o.smooth {
+            track::track_smoothed(imu, &o.cfg)
+        } else {
+            track::track(imu, &o.cfg)
+        }
+    };
     println!(
         "\n| trial | samples | 2-D path (m) | ours ARMSE-2D | final 2-D (m) | stance % | pyshoe oracle | pyshoe fixed 8.5e7 | pyshoe LSTM | gaitmap 60°/s |"
     );
@@ -245,7 +260,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut samples = 0usize;
     let mut cols: [Vec<f64>; 4] = Default::default();
     for (trial, (_, peers)) in trials.iter().zip(PEERS) {
-        let tr = track::track(&trial.imu, &o.cfg)?;
+        let tr = run(&trial.imu)?;
         samples += trial.imu.len();
         let m = armse(trial, &tr)?;
         ours.push(m.armse_2d);
@@ -294,7 +309,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!("{name}: not found at {}", path.display());
             continue;
         };
-        let tr = track::track(&trial.imu, &o.cfg)?;
+        let tr = run(&trial.imu)?;
         let p: Vec<Vector3<f64>> = tr.states.iter().map(|s| s.pos).collect();
         let (h, d3) = metrics::closure(&p);
         println!(

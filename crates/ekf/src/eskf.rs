@@ -2,7 +2,7 @@
 //!
 //! Error state δx = [δp, δv, δθ, δb_a, δb_g] (15), closed-loop: every measurement update is
 //! injected into the nominal state and the error reset to zero. Attitude error is in the
-//! navigation frame: R_true = (I + [δθ]×) R̂. Noise parameters are continuous-time densities so
+//! navigation frame: R_true = (I + \[δθ\]×) R̂. Noise parameters are continuous-time densities so
 //! that the filter behaves the same at 200 Hz and 640 Hz.
 
 use crate::mag::{MagConfig, MagReference};
@@ -113,6 +113,142 @@ fn apply_f(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
     }
 }
 
+/// The linearised error-state transition of one step, kept so that an RTS smoother can rebuild
+/// F and Q without storing them (see [`crate::smooth`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Transition {
+    /// A strapdown step of `dt` s: F = I + N with N\[p,v\] = dt·I, N\[v,θ\] = `a_th`,
+    /// N\[v,b_a\] = N\[θ,b_g\] = `b`.
+    Step {
+        /// −dt·\[f_n\]× (s).
+        a_th: Matrix3<f64>,
+        /// −dt·R_nb (s).
+        b: Matrix3<f64>,
+        /// Step (s).
+        dt: f64,
+    },
+    /// A gap of `dt` s without data: F = I, Q grown as in [`Eskf::inflate_for_gap`].
+    Gap {
+        /// Gap length (s).
+        dt: f64,
+        /// Velocity uncertainty added (m/s).
+        vel_std: f64,
+    },
+    /// No step (a repeated sample): F = I, Q = 0.
+    Hold,
+}
+
+/// P ← F P Fᵀ + Q for the step `tr`.
+pub(crate) fn predict_cov(c: &EskfConfig, p: &mut Cov15, tr: &Transition) {
+    match *tr {
+        Transition::Step { a_th, b, dt } => {
+            propagate_in_place(p, dt, &a_th, &b);
+            let q = [
+                (V, c.acc_noise * c.acc_noise * dt),
+                (TH, c.gyro_noise * c.gyro_noise * dt),
+                (BA, c.acc_bias_walk * c.acc_bias_walk * dt),
+                (BG, c.gyro_bias_walk * c.gyro_bias_walk * dt),
+            ];
+            for (o, v) in q {
+                for i in 0..3 {
+                    p[(o + i, o + i)] += v;
+                }
+            }
+        }
+        Transition::Gap { dt, vel_std } => {
+            for i in 0..3 {
+                p[(P + i, P + i)] += (vel_std * dt) * (vel_std * dt);
+                p[(V + i, V + i)] += c.acc_noise * c.acc_noise * dt + vel_std * vel_std;
+                p[(TH + i, TH + i)] += c.gyro_noise * c.gyro_noise * dt;
+            }
+        }
+        Transition::Hold => {}
+    }
+}
+
+/// M ← F·M for the step `tr` (the smoother's gain needs F·P alone).
+pub(crate) fn apply_transition(m: &mut Cov15, tr: &Transition) {
+    if let Transition::Step { a_th, b, dt } = tr {
+        apply_f(m, *dt, a_th, b);
+    }
+}
+
+/// P ← F P Fᵀ in place, F = I + N as in [`apply_f`]. M = F·P changes only rows p, v, θ of
+/// each column ([`apply_f`]); P' = M·Fᵀ changes only columns p, v, θ, each by a few
+/// multiples of other columns (axpy on contiguous column-major storage), and of those only
+/// rows p, v, θ are computed, the bias rows being copied by symmetry. ≈ 750 multiplications
+/// against ≈ 7,000 for a dense F P Fᵀ, with no temporaries and no transposes.
+fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
+    apply_f(p, dt, a, b);
+    let m = p.as_mut_slice();
+    // Column j of P' (j in block p, v, θ) = column j of M + Σ_k M[:, k]·F[j, k] (k ≠ j). Block p
+    // reads the old block v, block v the old θ and b_a, block θ the old b_g: in this order
+    // every read is of a column not yet rewritten. Split borrows keep it index-check free.
+    let (pv, rest) = m.split_at_mut(TH * 15);
+    let (th, bias) = rest.split_at_mut(BA * 15 - TH * 15);
+    let (ba, bg) = bias.split_at(BG * 15 - BA * 15);
+    let (pp, vv) = pv.split_at_mut(V * 15);
+    let (t0, t1, t2) = columns3(th);
+    let (a0, a1, a2) = columns3(ba);
+    let (g0, g1, g2) = columns3(bg);
+    {
+        let (v0, v1, v2) = columns3(vv);
+        let (p0, p1, p2) = columns3_mut(pp);
+        for (dst, src) in [(p0, v0), (p1, v1), (p2, v2)] {
+            for (x, y) in dst[..BA].iter_mut().zip(src) {
+                *x += dt * y;
+            }
+        }
+    }
+    let (v0, v1, v2) = columns3_mut(vv);
+    for (i, dst) in [v0, v1, v2].into_iter().enumerate() {
+        let (c0, c1, c2) = (a[(i, 0)], a[(i, 1)], a[(i, 2)]);
+        let (d0, d1, d2) = (b[(i, 0)], b[(i, 1)], b[(i, 2)]);
+        let src = t0.iter().zip(t1).zip(t2).zip(a0.iter().zip(a1).zip(a2));
+        for (x, (((x0, x1), x2), ((y0, y1), y2))) in dst[..BA].iter_mut().zip(src) {
+            *x += c0 * x0 + c1 * x1 + c2 * x2 + d0 * y0 + d1 * y1 + d2 * y2;
+        }
+    }
+    let (t0, t1, t2) = columns3_mut(th);
+    for (i, dst) in [t0, t1, t2].into_iter().enumerate() {
+        let (d0, d1, d2) = (b[(i, 0)], b[(i, 1)], b[(i, 2)]);
+        for (x, ((y0, y1), y2)) in dst[..BA].iter_mut().zip(g0.iter().zip(g1).zip(g2)) {
+            *x += d0 * y0 + d1 * y1 + d2 * y2;
+        }
+    }
+    // Rows b_a, b_g of columns p, v, θ: by symmetry, the already final rows p, v, θ of
+    // columns b_a, b_g (which M·Fᵀ does not change).
+    let m = p.as_mut_slice();
+    for c in 0..BA {
+        for r in BA..15 {
+            m[c * 15 + r] = m[r * 15 + c];
+        }
+    }
+}
+
+/// The three 15-element columns of a column-major 15 × 3 block.
+fn columns3(s: &[f64]) -> (&[f64], &[f64], &[f64]) {
+    let (c0, rest) = s.split_at(15);
+    let (c1, c2) = rest.split_at(15);
+    (c0, c1, &c2[..15])
+}
+
+/// Mutable [`columns3`].
+fn columns3_mut(s: &mut [f64]) -> (&mut [f64], &mut [f64], &mut [f64]) {
+    let (c0, rest) = s.split_at_mut(15);
+    let (c1, c2) = rest.split_at_mut(15);
+    (c0, c1, &mut c2[..15])
+}
+
+/// Copies the upper triangle of a column-major 15 × 15 matrix onto its lower triangle.
+fn mirror_upper(m: &mut [f64]) {
+    for c in 0..15 {
+        for r in c + 1..15 {
+            m[c * 15 + r] = m[r * 15 + c];
+        }
+    }
+}
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -170,7 +306,7 @@ impl Eskf {
         acc: &Vector3<f64>,
         gyro: &Vector3<f64>,
         dt: f64,
-    ) {
+    ) -> Transition {
         let f = acc - self.acc_bias;
         let (w, f_n_prev) = match prev {
             Some((a0, g0)) => (
@@ -190,39 +326,27 @@ impl Eskf {
         self.vel += a * dt;
 
         // F = I + dt·Fc with Fc blocks: δṗ = δv, δv̇ = −[f_n]×δθ − R δb_a, δθ̇ = −R δb_g.
-        // P ← F P Fᵀ block-wise: M = F·P column by column, then, P being symmetric,
-        // F·Mᵀ = F P Fᵀ by the same column operation on Mᵀ (a dense product is ~10× the work).
-        let a_th = skew(&f_n) * (-dt);
-        let b = r * (-dt);
-        apply_f(&mut self.cov, dt, &a_th, &b);
-        self.cov.transpose_mut();
-        apply_f(&mut self.cov, dt, &a_th, &b);
-        let pm = &mut self.cov;
-
-        let c = &self.cfg;
-        let q = [
-            (V, c.acc_noise * c.acc_noise * dt),
-            (TH, c.gyro_noise * c.gyro_noise * dt),
-            (BA, c.acc_bias_walk * c.acc_bias_walk * dt),
-            (BG, c.gyro_bias_walk * c.gyro_bias_walk * dt),
-        ];
-        for (o, v) in q {
-            for i in 0..3 {
-                pm[(o + i, o + i)] += v;
-            }
-        }
+        let tr = Transition::Step {
+            a_th: skew(&f_n) * (-dt),
+            b: r * (-dt),
+            dt,
+        };
+        predict_cov(&self.cfg, &mut self.cov, &tr);
+        tr
     }
 
     /// Adds the uncertainty of `dt` seconds without inertial data (a long gap in the
     /// recording): velocity and attitude grow as their noise densities integrate, and the
     /// velocity additionally by `vel_std` (m/s) because the motion during the gap is unknown.
-    pub fn inflate_for_gap(&mut self, dt: f64, vel_std: f64) {
-        let c = self.cfg;
-        for i in 0..3 {
-            self.cov[(P + i, P + i)] += (vel_std * dt) * (vel_std * dt);
-            self.cov[(V + i, V + i)] += c.acc_noise * c.acc_noise * dt + vel_std * vel_std;
-            self.cov[(TH + i, TH + i)] += c.gyro_noise * c.gyro_noise * dt;
-        }
+    pub fn inflate_for_gap(&mut self, dt: f64, vel_std: f64) -> Transition {
+        let tr = Transition::Gap { dt, vel_std };
+        predict_cov(&self.cfg, &mut self.cov, &tr);
+        tr
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EskfConfig {
+        &self.cfg
     }
 
     /// Update with a measurement y = δx[o..o+3] + noise of variance `var` (per axis).
@@ -231,11 +355,37 @@ impl Eskf {
         let Some(s_inv) = s.try_inverse() else {
             return;
         };
-        let pht: SMatrix<f64, 15, 3> = self.cov.fixed_columns::<3>(o).into_owned();
-        let k = pht * s_inv;
-        let dx = k * y;
-        self.cov -= k * pht.transpose();
-        self.symmetrise();
+        // H = [0 … I … 0] selects three states, so P Hᵀ is three columns of P and the gain
+        // K = P Hᵀ S⁻¹; the downdate P − K H P = P − K (P Hᵀ)ᵀ is a rank-3 update, done column
+        // by column on the contiguous storage, then the lower triangle is mirrored from the
+        // upper so that P stays exactly symmetric.
+        let m = self.cov.as_mut_slice();
+        let mut hs = [0.0; 45];
+        hs.copy_from_slice(&m[o * 15..o * 15 + 45]);
+        let mut ks = [0.0; 45];
+        let mut dx = Err15::zeros();
+        {
+            let (h0, h1, h2) = columns3(&hs);
+            for j in 0..3 {
+                let (s0, s1, s2) = (s_inv[(0, j)], s_inv[(1, j)], s_inv[(2, j)]);
+                let kj = &mut ks[j * 15..j * 15 + 15];
+                for (k, ((a, b), c)) in kj.iter_mut().zip(h0.iter().zip(h1).zip(h2)) {
+                    *k = a * s0 + b * s1 + c * s2;
+                }
+                for (d, k) in dx.iter_mut().zip(kj.iter()) {
+                    *d += k * y[j];
+                }
+            }
+        }
+        let (k0, k1, k2) = columns3(&ks);
+        for (c, col) in m.chunks_exact_mut(15).enumerate() {
+            let (h0, h1, h2) = (hs[c], hs[15 + c], hs[30 + c]);
+            // Zipped iterators (no index checks) let the compiler vectorise.
+            for (((x, a), b), d) in col.iter_mut().zip(k0).zip(k1).zip(k2) {
+                *x -= a * h0 + b * h1 + d * h2;
+            }
+        }
+        mirror_upper(m);
         self.inject(&dx);
     }
 

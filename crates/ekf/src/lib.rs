@@ -1,9 +1,10 @@
 //! Orientation Kalman filter and zero-velocity-aided pedestrian navigation (paper section V).
 //!
 //! Owns: strapdown mechanisation, initial alignment from gravity, the paper's orientation filter
-//! with ZUPT velocity reset ([`paper`]), a 15-state zero-velocity-aided error-state EKF ([`eskf`]; no
-//! RTS smoother yet), stance (zero-velocity) detectors ([`detect`]), the offline
-//! driver that checks time stamps and runs a whole recording ([`track`]), and trajectory metrics
+//! with ZUPT velocity reset ([`paper`]), a 15-state zero-velocity-aided error-state EKF ([`eskf`]) with an
+//! offline RTS smoother ([`smooth`]), stance (zero-velocity) detectors ([`detect`]), the offline
+//! driver that checks time stamps and runs a whole recording ([`track`]), the per-sample online
+//! tracker that gives the same states after a fixed delay ([`online`]), and trajectory metrics
 //! against a reference ([`metrics`]).
 //!
 //! Must not know: radio packets, files and their formats, calibration fitting. Inputs are SI
@@ -12,7 +13,9 @@
 //! the sensor's x axis.
 //!
 //! Per-sample filter steps use fixed-size `nalgebra` matrices and do not allocate; the offline
-//! driver allocates once per recording (detector statistics and the output trajectory).
+//! driver allocates once per recording (detector statistics, the output trajectory and, when
+//! smoothing, the per-sample records of [`smooth`]); the online tracker allocates once, at
+//! construction.
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod align;
@@ -21,7 +24,9 @@ mod error;
 pub mod eskf;
 pub mod mag;
 pub mod metrics;
+pub mod online;
 pub mod paper;
+pub mod smooth;
 pub mod track;
 mod types;
 

@@ -1,4 +1,4 @@
-//! The paper's filter (Höflinger et al. 2013, section V, Fig. 28, after its ref. [27]).
+//! The paper's filter (Höflinger et al. 2013, section V, Fig. 28, after its ref. \[27\]).
 //!
 //! A strapdown quaternion attitude Θ is integrated from the bias-corrected gyro Ω̂ = Ω − δΩ. A
 //! 6-state Kalman filter on the orientation error δΘ and the gyro-bias error δΩ takes as

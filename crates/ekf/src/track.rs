@@ -2,11 +2,14 @@
 
 use crate::align;
 use crate::detect::{self, Detector};
-use crate::eskf::{Eskf, EskfConfig};
+use crate::eskf::{Eskf, EskfConfig, Transition};
 use crate::mag::MagReference;
 use crate::paper::{PaperConfig, PaperFilter};
+use crate::smooth::{Nominal, SmoothRecord};
 use crate::{Error, ImuSample, NavState, STANDARD_GRAVITY};
 use nalgebra::Vector3;
+
+pub use crate::online::{OnlineTracker, PoseOut};
 
 const TRAPEZOID_DEFAULT: bool = true;
 
@@ -182,26 +185,48 @@ pub fn nominal_rate(samples: &[ImuSample]) -> Option<f64> {
 }
 
 /// What the set-up stage found: rate, gravity, initial attitude and magnetic reference.
-struct Prepared {
-    duplicates: usize,
-    rate_hz: f64,
-    gravity: f64,
-    q0: nalgebra::UnitQuaternion<f64>,
-    mag_ref: Option<MagReference>,
+pub(crate) struct Prepared {
+    pub(crate) duplicates: usize,
+    pub(crate) rate_hz: f64,
+    pub(crate) gravity: f64,
+    pub(crate) q0: nalgebra::UnitQuaternion<f64>,
+    pub(crate) mag_ref: Option<MagReference>,
 }
 
-fn prepare(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Prepared, Error> {
-    let duplicates = validate(samples)?;
+/// Checks the configuration values the driver itself uses.
+pub(crate) fn check_config(cfg: &TrackConfig) -> Result<(), Error> {
     if !(cfg.max_step > 0.0 && cfg.align_window > 0.0) {
         return Err(Error::Config(format!(
             "max_step and align_window must be > 0 (got {} and {})",
             cfg.max_step, cfg.align_window
         )));
     }
+    Ok(())
+}
+
+fn prepare(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Prepared, Error> {
+    let duplicates = validate(samples)?;
+    check_config(cfg)?;
     // A single sample has no time step: any positive rate gives the same (trivial) result.
     let rate_hz = nominal_rate(samples).unwrap_or(1.0);
     let n_align = detect::window_samples(cfg.align_window, rate_hz);
-    let acc0 = align::mean_of(samples.iter().map(|s| &s.acc), n_align);
+    prepare_from_head(
+        &samples[..n_align.min(samples.len())],
+        rate_hz,
+        cfg,
+        duplicates,
+    )
+}
+
+/// Set-up from the alignment window `head` (the first samples, at rest).
+pub(crate) fn prepare_from_head(
+    head: &[ImuSample],
+    rate_hz: f64,
+    cfg: &TrackConfig,
+    duplicates: usize,
+) -> Result<Prepared, Error> {
+    let n_align = head.len();
+    let acc0 = align::mean_of(head.iter().map(|s| &s.acc), n_align);
     let q0 = align::from_gravity(&acc0)
         .ok_or_else(|| Error::Config("initial specific force is zero".into()))?;
     let gravity = match cfg.gravity {
@@ -218,7 +243,7 @@ fn prepare(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Prepared, Error> 
     };
     let mut m_sum = Vector3::zeros();
     let mut m_n = 0usize;
-    for m in samples.iter().take(n_align).filter_map(|s| s.mag.as_ref()) {
+    for m in head.iter().filter_map(|s| s.mag.as_ref()) {
         m_sum += m;
         m_n += 1;
     }
@@ -250,6 +275,39 @@ pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
     Ok(run(samples, cfg, &prep, stance))
 }
 
+/// Like [`track`], then smoothed backwards (Rauch–Tung–Striebel, see [`crate::smooth`]): every
+/// state uses the whole recording, so offline results improve, at
+/// [`smooth::BYTES_PER_SAMPLE`](crate::smooth::BYTES_PER_SAMPLE) of memory per sample. ESKF
+/// only; recordings over [`smooth::MAX_SAMPLES`](crate::smooth::MAX_SAMPLES) are refused.
+pub fn track_smoothed(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
+    let Filter::Eskf(ecfg) = &cfg.filter else {
+        return Err(Error::Config(
+            "the RTS smoother needs the ESKF filter (the paper filter has no full state)".into(),
+        ));
+    };
+    if samples.len() > crate::smooth::MAX_SAMPLES {
+        return Err(Error::Config(format!(
+            "{} samples are too many to smooth (at most {}, {} bytes each); split the recording",
+            samples.len(),
+            crate::smooth::MAX_SAMPLES,
+            crate::smooth::BYTES_PER_SAMPLE
+        )));
+    }
+    let prep = prepare(samples, cfg)?;
+    let mut stance = Vec::with_capacity(samples.len());
+    detect::detect(
+        samples,
+        prep.rate_hz,
+        prep.gravity,
+        &cfg.detector,
+        &mut stance,
+    )?;
+    let log = Vec::with_capacity(samples.len());
+    let (mut tr, log) = run_logged(samples, cfg, &prep, stance, Some(log));
+    crate::smooth::backward(&log.unwrap_or_default(), ecfg, &mut tr.states);
+    Ok(tr)
+}
+
 /// Like [`track`] but with stance flags computed elsewhere (one per sample; `cfg.detector` is
 /// ignored). Used to evaluate detectors without re-running them.
 pub fn track_with_stance(
@@ -276,10 +334,20 @@ pub fn rate_and_gravity(samples: &[ImuSample], cfg: &TrackConfig) -> Result<(f64
 }
 
 fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bool>) -> Track {
+    run_logged(samples, cfg, prep, stance, None).0
+}
+
+/// [`run`], appending the smoother's per-sample records to `log` if given (returned filled).
+fn run_logged(
+    samples: &[ImuSample],
+    cfg: &TrackConfig,
+    prep: &Prepared,
+    stance: Vec<bool>,
+    log: Option<Vec<SmoothRecord>>,
+) -> (Track, Option<Vec<SmoothRecord>>) {
     let mut states = Vec::with_capacity(samples.len());
-    let mut gaps = 0usize;
-    let mut gap_time = 0.0;
-    let mut step = Stepper::new(&cfg.filter, prep.q0, prep.gravity, prep.mag_ref);
+    let mut runner = Runner::new(cfg, prep);
+    runner.log = log;
     if cfg.gyro_bias_from_rest {
         // The rest is found without the stance detector, whose statistic a large gyro bias
         // inflates: leading samples that stay close to the alignment window's mean values.
@@ -294,46 +362,109 @@ fn run(samples: &[ImuSample], cfg: &TrackConfig, prep: &Prepared, stance: Vec<bo
             .count();
         if rest as f64 >= cfg.min_rest * prep.rate_hz {
             let b = align::mean_of(samples.iter().map(|s| &s.gyro), rest);
-            step.set_gyro_bias(b);
+            runner.step.set_gyro_bias(b);
         }
     }
     for (k, s) in samples.iter().enumerate() {
-        if k > 0 {
-            let dt = s.t - samples[k - 1].t;
-            if dt <= 0.0 {
-                // Exact duplicate (validated): same state as its twin.
-                if let Some(&last) = states.last() {
-                    states.push(last);
-                }
-                continue;
-            }
-            if dt > cfg.max_step {
-                gaps += 1;
-                gap_time += dt;
-                step.gap(dt);
-            } else {
-                let p = &samples[k - 1];
-                let prev = cfg.trapezoid.then_some((&p.acc, &p.gyro));
-                step.propagate(prev, s, dt, stance[k]);
-            }
-        }
-        if stance[k] {
-            step.zupt(s);
-        }
-        states.push(step.state(s.t, stance[k]));
+        let prev = k.checked_sub(1).map(|j| &samples[j]);
+        states.push(runner.sample(prev, s, stance[k]));
     }
+    let log = runner.log.take();
     let stance_fraction = stance.iter().filter(|&&b| b).count() as f64 / samples.len() as f64;
-    Track {
+    let track = Track {
         states,
         stance,
         report: TrackReport {
             rate_hz: prep.rate_hz,
             gravity: prep.gravity,
-            gaps,
-            gap_time,
+            gaps: runner.gaps,
+            gap_time: runner.gap_time,
             duplicates: prep.duplicates,
             stance_fraction,
         },
+    };
+    (track, log)
+}
+
+/// The per-sample part of a run, shared by the batch driver and the online tracker so that
+/// both compute exactly the same states.
+pub(crate) struct Runner {
+    step: Stepper,
+    max_step: f64,
+    trapezoid: bool,
+    pub(crate) gaps: usize,
+    pub(crate) gap_time: f64,
+    last: Option<NavState>,
+    /// What the RTS smoother needs, one record per sample, when smoothing.
+    pub(crate) log: Option<Vec<SmoothRecord>>,
+}
+
+impl Runner {
+    pub(crate) fn new(cfg: &TrackConfig, prep: &Prepared) -> Self {
+        Self {
+            step: Stepper::new(&cfg.filter, prep.q0, prep.gravity, prep.mag_ref),
+            max_step: cfg.max_step,
+            trapezoid: cfg.trapezoid,
+            gaps: 0,
+            gap_time: 0.0,
+            last: None,
+            log: None,
+        }
+    }
+
+    /// Advances from `prev` (the previous input sample, `None` for the first) to `s`, whose
+    /// stance flag is `stance`, and returns the state at `s`.
+    pub(crate) fn sample(
+        &mut self,
+        prev: Option<&ImuSample>,
+        s: &ImuSample,
+        stance: bool,
+    ) -> NavState {
+        let mut trans = Transition::Hold;
+        let mut pred = None;
+        if let Some(p) = prev {
+            let dt = s.t - p.t;
+            if dt <= 0.0 {
+                // Exact duplicate (validated): same state as its twin.
+                if let Some(last) = self.last {
+                    self.record(trans, None);
+                    return last;
+                }
+            } else if dt > self.max_step {
+                self.gaps += 1;
+                self.gap_time += dt;
+                trans = self.step.gap(dt);
+            } else {
+                let prev = self.trapezoid.then_some((&p.acc, &p.gyro));
+                trans = self.step.propagate(prev, s, dt, stance);
+                pred = self.predicted();
+                self.step.mag(s);
+            }
+        }
+        if pred.is_none() {
+            pred = self.predicted();
+        }
+        if stance {
+            self.step.zupt(s);
+        }
+        self.record(trans, pred);
+        let st = self.step.state(s.t, stance);
+        self.last = Some(st);
+        st
+    }
+
+    /// The nominal state before this sample's measurement updates, when smoothing.
+    fn predicted(&self) -> Option<Nominal> {
+        match (&self.log, self.step.eskf()) {
+            (Some(_), Some(e)) => Some(Nominal::of(e)),
+            _ => None,
+        }
+    }
+
+    fn record(&mut self, trans: Transition, pred: Option<Nominal>) {
+        if let (Some(log), Some(e)) = (self.log.as_mut(), self.step.eskf()) {
+            log.push(SmoothRecord::new(e, trans, pred.as_ref()));
+        }
     }
 }
 
@@ -370,15 +501,27 @@ impl Stepper {
         s: &ImuSample,
         dt: f64,
         stance: bool,
-    ) {
+    ) -> Transition {
         match self {
-            Stepper::Paper(p) => p.step(prev, &s.acc, &s.gyro, s.mag.as_ref(), dt, stance),
-            Stepper::Eskf(e) => {
-                e.propagate_from(prev, &s.acc, &s.gyro, dt);
-                if let Some(m) = &s.mag {
-                    e.mag_heading(m);
-                }
+            Stepper::Paper(p) => {
+                p.step(prev, &s.acc, &s.gyro, s.mag.as_ref(), dt, stance);
+                Transition::Hold
             }
+            Stepper::Eskf(e) => e.propagate_from(prev, &s.acc, &s.gyro, dt),
+        }
+    }
+
+    /// The ESKF's magnetometer heading update (the paper filter's is inside its step).
+    fn mag(&mut self, s: &ImuSample) {
+        if let (Stepper::Eskf(e), Some(m)) = (self, &s.mag) {
+            e.mag_heading(m);
+        }
+    }
+
+    fn eskf(&self) -> Option<&Eskf> {
+        match self {
+            Stepper::Eskf(e) => Some(e),
+            Stepper::Paper(_) => None,
         }
     }
 
@@ -390,9 +533,9 @@ impl Stepper {
     }
 
     /// Motion during a gap is unknown: hold the state (the next ZUPT resets velocity).
-    fn gap(&mut self, dt: f64) {
+    fn gap(&mut self, dt: f64) -> Transition {
         match self {
-            Stepper::Paper(_) => {}
+            Stepper::Paper(_) => Transition::Hold,
             Stepper::Eskf(e) => e.inflate_for_gap(dt, 1.0),
         }
     }

@@ -122,7 +122,9 @@ impl RowReader {
             .has_headers(false)
             .quoting(false)
             .flexible(true)
-            .trim(csv::Trim::All)
+            // Cells are trimmed where they are parsed: csv's own trimming rebuilds every record
+            // (an allocation per row, ~30 % of the read time on large files).
+            .trim(csv::Trim::None)
             .buffer_capacity(1 << 16)
             .from_reader(Box::new(r) as Box<dyn Read + Send>);
         Ok(Self {
@@ -155,12 +157,21 @@ impl RowReader {
             if !more {
                 return Ok(false);
             }
-            if self.record.len() == 1 && self.record.get(0).is_some_and(<[u8]>::is_empty) {
+            if self.record.len() == 1
+                && self
+                    .record
+                    .get(0)
+                    .is_some_and(|f| f.trim_ascii().is_empty())
+            {
                 continue;
             }
             // Comment lines may appear anywhere; handled here rather than by the csv crate so
             // that line numbers in errors count them.
-            if self.record.get(0).is_some_and(|f| f.starts_with(b"#")) {
+            if self
+                .record
+                .get(0)
+                .is_some_and(|f| f.trim_ascii_start().starts_with(b"#"))
+            {
                 continue;
             }
             if self.record.len() != self.names.len() {
@@ -196,7 +207,7 @@ impl RowReader {
 
     /// The value of cell `i` of the current row in SI units; NaN for an empty cell.
     fn cell(&self, i: usize) -> Result<f64, Error> {
-        let raw = self.record.get(i).unwrap_or_default();
+        let raw = self.record.get(i).unwrap_or_default().trim_ascii();
         if raw.is_empty() {
             return Ok(f64::NAN);
         }

@@ -250,3 +250,15 @@ fn writer_refuses_mismatched_columns_and_infinite_values() {
     let dir = tempfile::tempdir().unwrap();
     assert!(rec.write_csv(&dir.path().join("x.csv")).is_err());
 }
+
+#[test]
+fn blanks_around_cells_comments_and_blank_lines_are_tolerated() {
+    let rec = read("t, gx ,gy\n 0.0 , 1.5,\t2\n  # a comment\n   \n0.5,  , -3 \n").unwrap();
+    assert_eq!(rec.require("t").unwrap(), &[0.0, 0.5]);
+    assert_eq!(rec.require("gx").unwrap()[0], 1.5);
+    assert!(
+        rec.require("gx").unwrap()[1].is_nan(),
+        "blank cell = no sample"
+    );
+    assert_eq!(rec.require("gy").unwrap(), &[2.0, -3.0]);
+}

@@ -58,13 +58,13 @@ impl Latency {
 
     /// The `q` quantile (0–1), s; `None` when nothing was recorded.
     pub fn quantile_s(&self, q: f64) -> Option<f64> {
-        let h = self.hist.as_ref().filter(|h| h.len() > 0)?;
+        let h = self.hist.as_ref().filter(|h| !h.is_empty())?;
         Some(h.value_at_quantile(q) as f64 * 1e-6)
     }
 
     /// The largest latency, s.
     pub fn max_s(&self) -> Option<f64> {
-        let h = self.hist.as_ref().filter(|h| h.len() > 0)?;
+        let h = self.hist.as_ref().filter(|h| !h.is_empty())?;
         Some(h.max() as f64 * 1e-6)
     }
 }
@@ -165,7 +165,7 @@ impl DeviceLive {
     }
 
     fn take_pose(&mut self, p: PoseOut) -> (PoseOut, bool) {
-        let keep = self.poses % self.pose_every == 0;
+        let keep = self.poses.is_multiple_of(self.pose_every);
         self.poses += 1;
         if keep && self.trajectory.len() < MAX_KEPT_POSES {
             self.trajectory.push(p);

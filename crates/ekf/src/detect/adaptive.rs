@@ -101,15 +101,32 @@ fn sliding_extreme(v: &[f64], half: usize, min: bool) -> Vec<f64> {
 
 /// The per-sample adaptive threshold (SHOE scale) for a statistic sequence `shoe`.
 pub fn adaptive_threshold(shoe: &[f64], rate_hz: f64, cfg: &AdaptiveConfig) -> Vec<f64> {
-    let log: Vec<f64> = shoe.iter().map(|&t| t.max(1.0).ln()).collect();
-    let half = window_samples(cfg.span, rate_hz) / 2;
+    let log: Vec<f64> = shoe.iter().map(|&t| log_stat(t)).collect();
+    let half = span_half(rate_hz, cfg);
     let lo = sliding_extreme(&log, half, true);
     let hi = sliding_extreme(&log, half, false);
-    let (fl, ce) = (cfg.floor.ln(), cfg.ceiling.ln());
     lo.iter()
         .zip(&hi)
-        .map(|(&l, &h)| (l + cfg.fraction * (h - l)).clamp(fl, ce).exp())
+        .map(|(&l, &h)| threshold_between(l, h, cfg))
         .collect()
+}
+
+/// Half width (samples) of the sliding quietest/busiest window: the detector's look-ahead
+/// beyond the SHOE window.
+pub(crate) fn span_half(rate_hz: f64, cfg: &AdaptiveConfig) -> usize {
+    window_samples(cfg.span, rate_hz) / 2
+}
+
+/// The log-domain value the sliding extremes work on.
+pub(crate) fn log_stat(t: f64) -> f64 {
+    t.max(1.0).ln()
+}
+
+/// Threshold (SHOE scale) from the log-quietest `l` and log-busiest `h` values in the span.
+pub(crate) fn threshold_between(l: f64, h: f64, cfg: &AdaptiveConfig) -> f64 {
+    (l + cfg.fraction * (h - l))
+        .clamp(cfg.floor.ln(), cfg.ceiling.ln())
+        .exp()
 }
 
 pub(super) fn detect(

@@ -5,8 +5,8 @@
 //! that thresholds compare with theirs, except that windows slide (one window centred on each
 //! sample) instead of pyshoe's non-overlapping blocks.
 
-mod adaptive;
-mod stats;
+pub(crate) mod adaptive;
+pub(crate) mod stats;
 
 pub use adaptive::{AdaptiveConfig, adaptive_threshold};
 pub use stats::{are_statistic, gyro_norm, mv_statistic, shoe_statistic};
@@ -91,7 +91,7 @@ impl Detector {
         }
     }
 
-    fn validate(&self) -> Result<(), Error> {
+    pub(crate) fn validate(&self) -> Result<(), Error> {
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -43,6 +43,12 @@ pub struct WalkSpec {
     pub seed: u64,
     /// Sensor mounting: rotation from sensor to foot frame.
     pub mount: UnitQuaternion<f64>,
+    /// Earth magnetic field in the navigation frame (µT); `None` = no magnetometer.
+    pub mag_field: Option<Vector3<f64>>,
+    /// Magnetometer white noise per sample (µT).
+    pub mag_noise: f64,
+    /// A field disturbance (µT, navigation frame) added between two times (s).
+    pub mag_disturbance: Option<(f64, f64, Vector3<f64>)>,
 }
 
 impl Default for WalkSpec {
@@ -60,6 +66,9 @@ impl Default for WalkSpec {
             seed: 7,
             // PyShoe-like: sensor z axis points down.
             mount: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+            mag_field: None,
+            mag_noise: 0.3,
+            mag_disturbance: None,
         }
     }
 }
@@ -153,7 +162,18 @@ pub fn walk(spec: &WalkSpec) -> (Vec<ImuSample>, Vec<Truth>) {
         };
         let a_meas = f_s + noise3(&na, &mut rng);
         let g_meas = w_s + spec.gyro_bias + noise3(&ng, &mut rng);
-        imu.push(ImuSample::new(t, a_meas, g_meas));
+        let mut sample = ImuSample::new(t, a_meas, g_meas);
+        // Noise for the magnetometer is drawn only when there is one, so that walks without it
+        // keep their random sequence.
+        if let Some(field) = spec.mag_field {
+            let nm = Normal::new(0.0, spec.mag_noise).unwrap();
+            let d = match spec.mag_disturbance {
+                Some((t0, t1, d)) if t >= t0 && t < t1 => d,
+                _ => Vector3::zeros(),
+            };
+            sample.mag = Some(r_ns.inverse() * (field + d) + noise3(&nm, &mut rng));
+        }
+        imu.push(sample);
         truth.push(Truth { pos, vel });
     }
     (imu, truth)

@@ -1,0 +1,458 @@
+//! Online (causal, per-sample) tracking for live data: the batch driver's results, one sample
+//! at a time, after a fixed delay.
+//!
+//! The windowed stance detectors look ahead: the window of the SHOE/ARE/MV statistic is centred
+//! on the sample, and the adaptive detector also takes the quietest and busiest statistic over
+//! ±`span`/2 around it. The tracker therefore returns the state of sample k when sample
+//! k + [`OnlineTracker::latency_samples`] arrives, which makes it give exactly (bit for bit) the
+//! states of [`track::track`] run on the same samples at the same nominal
+//! rate, including the end of the recording once [`OnlineTracker::finish`] drains it. At 640 Hz
+//! the default adaptive detector delays by 407 samples (0.64 s), fixed-window SHOE by 63
+//! (the 0.1 s alignment window dominates), the gyro-norm detector by 63.
+//!
+//! Memory is allocated once in [`OnlineTracker::new`] (a ring of ≈ 2 × (latency + window)
+//! samples and the detector's windows); [`OnlineTracker::push`] does not allocate.
+
+use std::collections::VecDeque;
+
+use nalgebra::Vector3;
+
+use crate::detect::{self, Detector, adaptive, stats};
+use crate::track::{self, Runner, TrackConfig, TrackReport};
+use crate::{Error, ImuSample, NavState};
+
+/// The state returned per sample: position (m), velocity (m/s), attitude and stance flag.
+pub type PoseOut = NavState;
+
+/// Which statistic the detector thresholds.
+#[derive(Debug, Clone, Copy)]
+enum Stat {
+    Shoe { ia: f64, ig: f64 },
+    Are,
+    Mv,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Rule {
+    /// ‖ω‖ < threshold, per sample.
+    GyroNorm(f64),
+    /// Windowed statistic below a fixed threshold.
+    Fixed(f64),
+    /// SHOE statistic below the adaptive threshold; `half` = span half width (samples).
+    Adaptive {
+        cfg: adaptive::AdaptiveConfig,
+        half: usize,
+    },
+}
+
+/// Incremental detector state: statistic values in a ring, sliding extremes for the adaptive
+/// threshold (monotone deques of sample indices, pre-sized).
+struct DetectorState {
+    rule: Rule,
+    stat: Stat,
+    /// Statistic window (samples).
+    w: usize,
+    /// Ring of (statistic, log statistic) for sample indices `n_t - ring.len() .. n_t`.
+    ring: Vec<(f64, f64)>,
+    /// Statistic computed for samples `0..n_t`.
+    n_t: usize,
+    /// Indices `0..n_pushed` have entered the deques.
+    n_pushed: usize,
+    lo: VecDeque<usize>,
+    hi: VecDeque<usize>,
+}
+
+/// Per-sample zero-velocity-aided tracker; see the [module docs](self).
+pub struct OnlineTracker {
+    cfg: TrackConfig,
+    rate_hz: f64,
+    n_align: usize,
+    latency: usize,
+    cap: usize,
+    /// Every sample i is stored at `i % cap` and `i % cap + cap`, so that any run of up to
+    /// `cap` consecutive samples is one contiguous slice (the batch statistics take slices).
+    buf: Vec<ImuSample>,
+    n_in: usize,
+    n_out: usize,
+    duplicates: usize,
+    stance_count: usize,
+    det: DetectorState,
+    runner: Option<Runner>,
+    gravity: f64,
+    failed: Option<Error>,
+    finished: bool,
+}
+
+impl OnlineTracker {
+    /// Tracker for samples at nominal rate `rate_hz` (Hz; window lengths in samples are taken
+    /// from it, as the batch driver takes them from the median time step).
+    ///
+    /// `cfg.gyro_bias_from_rest` is rejected: it needs up to 10 s of look-ahead.
+    pub fn new(cfg: &TrackConfig, rate_hz: f64) -> Result<Self, Error> {
+        track::check_config(cfg)?;
+        cfg.detector.validate()?;
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(Error::Config(format!(
+                "sample rate must be > 0, got {rate_hz}"
+            )));
+        }
+        if cfg.gyro_bias_from_rest {
+            return Err(Error::Config(
+                "gyro_bias_from_rest needs up to 10 s of look-ahead and is offline only".into(),
+            ));
+        }
+        let (rule, stat, w) = match &cfg.detector {
+            Detector::GyroNorm { threshold } => (Rule::GyroNorm(*threshold), Stat::Are, 1),
+            Detector::Shoe {
+                window,
+                weights,
+                threshold,
+            } => {
+                let (ia, ig) = stats::shoe_inverse_weights(weights);
+                (
+                    Rule::Fixed(*threshold),
+                    Stat::Shoe { ia, ig },
+                    detect::window_samples(*window, rate_hz),
+                )
+            }
+            Detector::Are { window, threshold } => (
+                Rule::Fixed(*threshold),
+                Stat::Are,
+                detect::window_samples(*window, rate_hz),
+            ),
+            Detector::Mv { window, threshold } => (
+                Rule::Fixed(*threshold),
+                Stat::Mv,
+                detect::window_samples(*window, rate_hz),
+            ),
+            Detector::Adaptive(a) => {
+                let (ia, ig) = stats::shoe_inverse_weights(&a.weights);
+                (
+                    Rule::Adaptive {
+                        cfg: *a,
+                        half: adaptive::span_half(rate_hz, a),
+                    },
+                    Stat::Shoe { ia, ig },
+                    detect::window_samples(a.window, rate_hz),
+                )
+            }
+        };
+        let n_align = detect::window_samples(cfg.align_window, rate_hz);
+        // Sample k needs the statistic up to k + half, whose window ends at k + half + w − w/2 − 1
+        // (or at w − 1 near the start), and the filter needs the alignment window.
+        let half = match rule {
+            Rule::Adaptive { half, .. } => half,
+            _ => 0,
+        };
+        let look = match rule {
+            Rule::GyroNorm(_) => 0,
+            _ => (half + w - w / 2 - 1).max(w - 1),
+        };
+        let latency = look.max(n_align - 1);
+        let cap = latency + w + 2;
+        let ring_len = 2 * half + 4;
+        let zero = ImuSample::new(0.0, Vector3::zeros(), Vector3::zeros());
+        Ok(Self {
+            cfg: cfg.clone(),
+            rate_hz,
+            n_align,
+            latency,
+            cap,
+            buf: vec![zero; 2 * cap],
+            n_in: 0,
+            n_out: 0,
+            duplicates: 0,
+            stance_count: 0,
+            det: DetectorState {
+                rule,
+                stat,
+                w,
+                ring: vec![(0.0, 0.0); ring_len],
+                n_t: 0,
+                n_pushed: 0,
+                lo: VecDeque::with_capacity(ring_len),
+                hi: VecDeque::with_capacity(ring_len),
+            },
+            runner: None,
+            gravity: 0.0,
+            failed: None,
+            finished: false,
+        })
+    }
+
+    /// Delay (samples) between a sample's arrival and the return of its state.
+    pub fn latency_samples(&self) -> usize {
+        self.latency
+    }
+
+    /// Delay (s) at the nominal rate.
+    pub fn latency_s(&self) -> f64 {
+        self.latency as f64 / self.rate_hz
+    }
+
+    /// Nominal sample rate (Hz) given to [`new`](Self::new).
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// Samples accepted so far.
+    pub fn samples_in(&self) -> usize {
+        self.n_in
+    }
+
+    /// States returned so far.
+    pub fn samples_out(&self) -> usize {
+        self.n_out
+    }
+
+    /// Summary of the states returned so far (gravity is 0 before the alignment window is
+    /// complete; `stance_fraction` is over the returned states).
+    pub fn report(&self) -> TrackReport {
+        let (gaps, gap_time) = self
+            .runner
+            .as_ref()
+            .map_or((0, 0.0), |r| (r.gaps, r.gap_time));
+        TrackReport {
+            rate_hz: self.rate_hz,
+            gravity: self.gravity,
+            gaps,
+            gap_time,
+            duplicates: self.duplicates,
+            stance_fraction: if self.n_out > 0 {
+                self.stance_count as f64 / self.n_out as f64
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// Adds one sample: time `t_s` (s), specific force `accel_mps2` (m/s²), angular rate
+    /// `gyro_radps` (rad/s), magnetic field `mag` (µT) if sampled. Returns the state of the
+    /// sample [`latency_samples`](Self::latency_samples) earlier, once there is one.
+    ///
+    /// A non-finite value or a time that does not increase (other than an exact repeat of the
+    /// previous sample) is rejected with an error naming the sample index and leaves the
+    /// tracker unchanged, so the caller may skip the sample and go on.
+    pub fn push(
+        &mut self,
+        t_s: f64,
+        accel_mps2: [f64; 3],
+        gyro_radps: [f64; 3],
+        mag: Option<[f64; 3]>,
+    ) -> Result<Option<PoseOut>, Error> {
+        self.push_sample(&ImuSample {
+            t: t_s,
+            acc: Vector3::from(accel_mps2),
+            gyro: Vector3::from(gyro_radps),
+            mag: mag.map(Vector3::from),
+        })
+    }
+
+    /// [`push`](Self::push) for an [`ImuSample`].
+    pub fn push_sample(&mut self, s: &ImuSample) -> Result<Option<PoseOut>, Error> {
+        if self.finished {
+            return Err(Error::Config("sample pushed after finish()".into()));
+        }
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        self.check(s)?;
+        let i = self.n_in % self.cap;
+        self.buf[i] = *s;
+        self.buf[i + self.cap] = *s;
+        self.n_in += 1;
+        if self.runner.is_none() && self.n_in >= self.n_align {
+            self.init()?;
+        }
+        if self.n_in > self.latency {
+            Ok(Some(self.process(None)))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Ends the input: call repeatedly after the last push; each call returns the next
+    /// delayed state until all are out (then `None`). Near the end the detector windows are
+    /// clipped as in the batch driver.
+    pub fn finish(&mut self) -> Result<Option<PoseOut>, Error> {
+        if let Some(e) = &self.failed {
+            return Err(e.clone());
+        }
+        self.finished = true;
+        if self.n_out >= self.n_in {
+            return Ok(None);
+        }
+        if self.runner.is_none() {
+            self.init()?;
+        }
+        Ok(Some(self.process(Some(self.n_in))))
+    }
+
+    fn check(&mut self, s: &ImuSample) -> Result<(), Error> {
+        let index = self.n_in;
+        let m = s.mag.unwrap_or_else(Vector3::zeros);
+        let fields = [
+            ("t", s.t),
+            ("ax", s.acc.x),
+            ("ay", s.acc.y),
+            ("az", s.acc.z),
+            ("gx", s.gyro.x),
+            ("gy", s.gyro.y),
+            ("gz", s.gyro.z),
+            ("mx", m.x),
+            ("my", m.y),
+            ("mz", m.z),
+        ];
+        for (field, value) in fields {
+            if !value.is_finite() {
+                return Err(Error::NonFinite {
+                    index,
+                    field,
+                    value,
+                });
+            }
+        }
+        if index > 0 {
+            let prev = self.sample(index - 1);
+            if s.t <= prev.t {
+                if *s == prev {
+                    self.duplicates += 1;
+                } else {
+                    return Err(Error::NonIncreasingTime {
+                        index,
+                        t_prev: prev.t,
+                        t: s.t,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn init(&mut self) -> Result<(), Error> {
+        let n = self.n_align.min(self.n_in);
+        let prep = track::prepare_from_head(self.window(0, n), self.rate_hz, &self.cfg, 0);
+        match prep {
+            Ok(p) => {
+                self.gravity = p.gravity;
+                self.runner = Some(Runner::new(&self.cfg, &p));
+                Ok(())
+            }
+            Err(e) => {
+                self.failed = Some(e.clone());
+                Err(e)
+            }
+        }
+    }
+
+    fn sample(&self, i: usize) -> ImuSample {
+        self.buf[i % self.cap]
+    }
+
+    fn window(&self, start: usize, len: usize) -> &[ImuSample] {
+        debug_assert!(start + self.cap >= self.n_in && start + len <= self.n_in);
+        let s = start % self.cap;
+        &self.buf[s..s + len]
+    }
+
+    /// Runs the filter over the next sample; `n_final` = total sample count once known.
+    fn process(&mut self, n_final: Option<usize>) -> PoseOut {
+        let k = self.n_out;
+        let stance = self.stance_of(k, n_final);
+        let s = self.sample(k);
+        let prev = k.checked_sub(1).map(|j| self.sample(j));
+        self.n_out += 1;
+        self.stance_count += usize::from(stance);
+        match self.runner.as_mut() {
+            Some(r) => r.sample(prev.as_ref(), &s, stance),
+            // Unreachable: `init` ran (or failed and stopped the tracker) before any output.
+            None => NavState {
+                t: s.t,
+                pos: Vector3::zeros(),
+                vel: Vector3::zeros(),
+                q_nb: nalgebra::UnitQuaternion::identity(),
+                stance,
+            },
+        }
+    }
+
+    fn stance_of(&mut self, k: usize, n_final: Option<usize>) -> bool {
+        match self.det.rule {
+            Rule::GyroNorm(th) => self.sample(k).gyro.norm() < th,
+            Rule::Fixed(th) => {
+                self.ensure_stat(k, n_final);
+                self.stat_at(k).0 < th
+            }
+            Rule::Adaptive { cfg, half } => {
+                let j_hi = match n_final {
+                    Some(n) => (k + half).min(n - 1),
+                    None => k + half,
+                };
+                self.ensure_stat(j_hi, n_final);
+                while self.det.n_pushed <= j_hi {
+                    let j = self.det.n_pushed;
+                    let v = self.stat_at(j).1;
+                    while let Some(&b) = self.det.lo.back() {
+                        if v <= self.stat_at(b).1 {
+                            self.det.lo.pop_back();
+                        } else {
+                            break;
+                        }
+                    }
+                    self.det.lo.push_back(j);
+                    while let Some(&b) = self.det.hi.back() {
+                        if v >= self.stat_at(b).1 {
+                            self.det.hi.pop_back();
+                        } else {
+                            break;
+                        }
+                    }
+                    self.det.hi.push_back(j);
+                    self.det.n_pushed += 1;
+                }
+                for dq in [&mut self.det.lo, &mut self.det.hi] {
+                    while let Some(&f) = dq.front() {
+                        if f + half < k {
+                            dq.pop_front();
+                        } else {
+                            break;
+                        }
+                    }
+                }
+                let (Some(&l), Some(&h)) = (self.det.lo.front(), self.det.hi.front()) else {
+                    return false;
+                };
+                let th = adaptive::threshold_between(self.stat_at(l).1, self.stat_at(h).1, &cfg);
+                self.stat_at(k).0 < th
+            }
+        }
+    }
+
+    fn stat_at(&self, j: usize) -> (f64, f64) {
+        self.det.ring[j % self.det.ring.len()]
+    }
+
+    /// Computes the detector statistic for samples up to `j_hi`, with the batch driver's
+    /// centred (and, once `n_final` is known, end-clipped) windows.
+    fn ensure_stat(&mut self, j_hi: usize, n_final: Option<usize>) {
+        while self.det.n_t <= j_hi {
+            let j = self.det.n_t;
+            let (start, w) = match n_final {
+                Some(n) => {
+                    let w = self.det.w.min(n).max(1);
+                    (stats::window_start(j, w, n), w)
+                }
+                None => (j.saturating_sub(self.det.w / 2), self.det.w),
+            };
+            let win = self.window(start, w);
+            let v = match self.det.stat {
+                Stat::Shoe { ia, ig } => stats::shoe_window(win, self.gravity, ia, ig),
+                Stat::Are => stats::are_window(win),
+                Stat::Mv => stats::mv_window(win),
+            };
+            let len = self.det.ring.len();
+            self.det.ring[j % len] = (v, adaptive::log_stat(v));
+            self.det.n_t += 1;
+        }
+    }
+}
