@@ -111,7 +111,16 @@ pub fn calibrate(
         .map(|iv| detect::interval_mean(acc, iv))
         .collect();
     let targets = vec![opt.gravity; means.len()];
-    let fit = normfit::fit(&means, &targets, opt.loss)?;
+    // Standard errors from the noise measured inside each pose: the residuals of 12 poses leave
+    // 3 degrees of freedom, too few for a trustworthy scale.
+    let noise: Option<Vec<_>> = intervals
+        .iter()
+        .map(|iv| detect::interval_mean_covariance(acc, iv))
+        .collect();
+    let fit = match &noise {
+        Some(n) => normfit::fit_with_noise(&means, &targets, opt.loss, n)?,
+        None => normfit::fit(&means, &targets, opt.loss)?,
+    };
     let loo_rms = if means.len() <= 400 {
         normfit::leave_one_out_rms(&means, &targets, opt.loss)?
     } else {

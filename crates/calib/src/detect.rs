@@ -1,5 +1,6 @@
 //! Static-interval detection in a continuous recording (variance detector, after imu_tk).
 
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -181,4 +182,99 @@ pub fn interval_mean(x: &[[f64; 3]], iv: &Interval) -> [f64; 3] {
     }
     let n = iv.len().max(1) as f64;
     m.map(|v| v / n)
+}
+
+/// Number of batches of [`interval_mean_covariance`]: 9 degrees of freedom per interval, and
+/// batches long enough (≈ 0.8 s of a 10 s pose at 640 Hz) that sensor low-pass filtering and
+/// quantisation do not correlate neighbouring batch means.
+pub const MEAN_BATCHES: usize = 10;
+
+/// Covariance of the mean of `x` over an interval, (unit of `x`)², by batch means: the interval is
+/// split into [`MEAN_BATCHES`] contiguous batches and the sample covariance of their means divided
+/// by the number of batches. Unlike the sample covariance over n, this stays right when the noise
+/// is correlated over times shorter than a batch. `None` if the interval is shorter than
+/// 2 · [`MEAN_BATCHES`] samples.
+pub fn interval_mean_covariance(x: &[[f64; 3]], iv: &Interval) -> Option<Matrix3<f64>> {
+    let n = iv.len();
+    if n < 2 * MEAN_BATCHES || iv.end > x.len() {
+        return None;
+    }
+    let k = MEAN_BATCHES;
+    let means: Vec<Vector3<f64>> = (0..k)
+        .map(|j| {
+            let b = Interval {
+                start: iv.start + j * n / k,
+                end: iv.start + (j + 1) * n / k,
+            };
+            Vector3::from(interval_mean(x, &b))
+        })
+        .collect();
+    let m = means.iter().sum::<Vector3<f64>>() / k as f64;
+    let s = means
+        .iter()
+        .map(|v| (v - m) * (v - m).transpose())
+        .sum::<Matrix3<f64>>();
+    Some(s / ((k - 1) * k) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    fn series(seed: u64, n: usize, sigma: [f64; 3], phi: f64) -> Vec<[f64; 3]> {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut state = [0.0; 3];
+        (0..n)
+            .map(|_| {
+                for a in 0..3 {
+                    let e: f64 = StandardNormal.sample(&mut r);
+                    state[a] = phi * state[a] + sigma[a] * (1.0 - phi * phi).sqrt() * e;
+                }
+                [9.0 + state[0], state[1], state[2]]
+            })
+            .collect()
+    }
+
+    /// White noise: the batch-means variance of the mean averages to σ²/n over many intervals
+    /// (each estimate has 9 degrees of freedom: 200 intervals give ±3·√(2/1800) ≈ ±10 %).
+    #[test]
+    fn batch_means_match_white_noise_variance_of_the_mean() {
+        let (n, sigma) = (2000, [0.01, 0.02, 0.005]);
+        let mut sum = Matrix3::zeros();
+        for seed in 0..200 {
+            let x = series(seed, n, sigma, 0.0);
+            sum += interval_mean_covariance(&x, &Interval { start: 0, end: n }).unwrap();
+        }
+        let avg = sum / 200.0;
+        for a in 0..3 {
+            let want = sigma[a] * sigma[a] / n as f64;
+            assert!((avg[(a, a)] / want - 1.0).abs() < 0.1, "axis {a}");
+        }
+        assert!(avg[(0, 1)].abs() < 0.1 * (avg[(0, 0)] * avg[(1, 1)]).sqrt());
+    }
+
+    /// Correlated noise (AR(1), 20-sample correlation): the naive σ²/n is ~40× too small, batch
+    /// means (200-sample batches) stay within the bias of finite batches.
+    #[test]
+    fn batch_means_see_short_correlation() {
+        let (n, phi) = (2000, 0.95);
+        let mut sum = 0.0;
+        for seed in 0..200 {
+            let x = series(seed, n, [0.01; 3], phi);
+            sum += interval_mean_covariance(&x, &Interval { start: 0, end: n }).unwrap()[(0, 0)];
+        }
+        // Var of the mean of an AR(1): σ²/n · (1 + φ)/(1 − φ) for n ≫ 1/(1 − φ).
+        let want = 1e-4 / n as f64 * (1.0 + phi) / (1.0 - phi);
+        let got = sum / 200.0;
+        assert!(got / want > 0.75 && got / want < 1.1, "{got} vs {want}");
+        assert!(
+            interval_mean_covariance(
+                &series(1, 19, [0.01; 3], 0.0),
+                &Interval { start: 0, end: 19 }
+            )
+            .is_none()
+        );
+    }
 }

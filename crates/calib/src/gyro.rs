@@ -139,6 +139,35 @@ fn paper_std(
     (s_std, b_std)
 }
 
+/// Covariance of the table fit with one residual scale per output axis. Residual component a
+/// depends only on row a of C and on B_a, so the problem is three separate regressions; the three
+/// gyro axes have different noise (Table IV), and one pooled scale would make the standard errors
+/// of the noisiest axis too small and of the quietest too large.
+fn per_axis_covariance(sol: &lsq::Solution, fixed: &[String], loss: Loss) -> DMatrix<f64> {
+    let mut cov = DMatrix::zeros(12, 12);
+    let m = sol.residuals.len() / 3;
+    for a in 0..3 {
+        let idx: Vec<usize> = [3 * a, 3 * a + 1, 3 * a + 2, 9 + a]
+            .into_iter()
+            .filter(|&k| !fixed.iter().any(|f| f == FULL_NAMES[k]))
+            .collect();
+        let rows: Vec<usize> = (0..m).map(|i| 3 * i + a).collect();
+        let r = sol.residuals.select_rows(&rows);
+        let j = sol.jacobian.select_rows(&rows).select_columns(&idx);
+        let Some(inv) = (j.transpose() * &j).try_inverse() else {
+            continue;
+        };
+        let scale = lsq::scale_for(&r, idx.len(), loss);
+        let factor = lsq::covariance_factor(&r, idx.len(), loss, scale);
+        for (p, &ip) in idx.iter().enumerate() {
+            for (q, &iq) in idx.iter().enumerate() {
+                cov[(ip, iq)] = factor * inv[(p, q)];
+            }
+        }
+    }
+    cov
+}
+
 type ErrFn<'a> = dyn Fn(&Vector3<f64>, &Vector3<f64>) -> Vector3<f64> + 'a;
 
 /// Rotation-table fit with the reference rate vector (in the IMU mount frame) per segment:
@@ -167,6 +196,10 @@ pub fn fit_table_vector(means: &[[f64; 3]], reference: &[[f64; 3]], loss: Loss) 
     let (c, b) = unpack_full(&sol.params);
     let triad = Triad::from_correction(&c, b)
         .ok_or_else(|| Error::Degenerate("singular gyro correction".into()))?;
+    let sol = lsq::Solution {
+        covariance: per_axis_covariance(&sol, &fixed, loss),
+        ..sol
+    };
     let (s_std, b_std) = paper_std(&sol, None);
     let per_after: Vec<f64> = x
         .iter()
@@ -414,4 +447,57 @@ pub fn fit_imu_tk(
         per_item_after: per_after,
         per_item_before: per_before,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Axes with 10× different noise: each output axis's parameters get their own scale, so z is
+    /// calibrated per row (with one pooled scale, row x would be ~1.65× too confident and row z
+    /// ~6× too cautious). 27 segments − 4 parameters per row: t with 23 degrees of freedom,
+    /// mean z² 23/21; 200 seeds × 4 parameters, bounds ±3·√(2/200) around it.
+    #[test]
+    fn table_errors_use_one_scale_per_axis() {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let s = Matrix3::new(1.02, 0.01, -0.004, 0.003, 0.97, 0.008, -0.006, 0.002, 1.01);
+        let b = Vector3::new(0.01, -0.02, 0.005);
+        let sigma = [1e-3, 3e-4, 1e-4];
+        let seeds = 200;
+        let mut z2 = [0.0; 3];
+        for _ in 0..seeds {
+            let mut means = Vec::new();
+            let mut refs = Vec::new();
+            for axis in 0..3 {
+                for k in -4..=4 {
+                    let mut w = Vector3::zeros();
+                    w[axis] = f64::from(k) * 1.75;
+                    let mut m = s * (w + b);
+                    for a in 0..3 {
+                        let e: f64 = StandardNormal.sample(&mut r);
+                        m[a] += sigma[a] * e;
+                    }
+                    means.push(m.into());
+                    refs.push(w.into());
+                }
+            }
+            let f = fit_table_vector(&means, &refs, Loss::L2).unwrap();
+            for a in 0..3 {
+                for c in 0..3 {
+                    z2[a] += ((f.triad.s[(a, c)] - s[(a, c)]) / f.s_std[(a, c)]).powi(2);
+                }
+                z2[a] += ((f.triad.b[a] - b[a]) / f.b_std[a]).powi(2);
+            }
+        }
+        let want = 23.0 / 21.0;
+        for a in 0..3 {
+            let m = z2[a] / (4 * seeds) as f64;
+            assert!(
+                (m - want).abs() < 3.0 * (2.0 / seeds as f64).sqrt(),
+                "row {a}: mean z² {m}"
+            );
+        }
+    }
 }

@@ -50,6 +50,25 @@ pub struct NormFit {
     pub fixed: Vec<String>,
     /// Loss used.
     pub loss: Loss,
+    /// Where the standard errors come from.
+    pub error_basis: ErrorBasis,
+}
+
+/// Where the standard errors of a [`NormFit`] come from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ErrorBasis {
+    /// The scatter of the fit's own residuals. It has only m − 9 degrees of freedom (3 for the
+    /// paper's 12 poses), so the standard errors themselves are uncertain by a factor of ~2 and
+    /// (estimate − truth)/SE follows a t-distribution with m − 9 degrees of freedom.
+    Residuals,
+    /// The measured noise of each observation (batch means inside each static pose, see
+    /// [`crate::detect::interval_mean_covariance`]) plus a between-observation excess variance that
+    /// the within-pose scatter cannot see (bias drift from pose to pose, estimated from the
+    /// residuals by the method of moments; 0 when the residuals are consistent with the noise).
+    ObservationNoise {
+        /// Excess variance of one norm residual, (unit of the target)².
+        excess_var: f64,
+    },
 }
 
 struct NormProblem<'a> {
@@ -95,6 +114,36 @@ fn nominal() -> DVector<f64> {
 /// `targets[i]`. Parameters the data cannot determine are detected from the Jacobian, held at their
 /// nominal value (unit scale, no coupling, no offset) and named in the result.
 pub fn fit(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<NormFit> {
+    fit_impl(x, targets, loss, None)
+}
+
+/// As [`fit`], with the standard errors from the known noise covariance of each observation
+/// (`noise[i]`, (unit of x)², e.g. of a pose mean) instead of the residual scatter; see
+/// [`ErrorBasis::ObservationNoise`]. The estimate itself is the same as [`fit`]'s. With
+/// `Loss::L1` the errors stay residual-based (see the note in the source).
+pub fn fit_with_noise(
+    x: &[[f64; 3]],
+    targets: &[f64],
+    loss: Loss,
+    noise: &[Matrix3<f64>],
+) -> Result<NormFit> {
+    if noise.len() != x.len() {
+        return Err(Error::Invalid(
+            "observations and noise covariances differ in length".into(),
+        ));
+    }
+    if noise.iter().any(|c| !c.iter().all(|v| v.is_finite())) {
+        return Err(Error::Invalid("noise covariances must be finite".into()));
+    }
+    fit_impl(x, targets, loss, Some(noise))
+}
+
+fn fit_impl(
+    x: &[[f64; 3]],
+    targets: &[f64],
+    loss: Loss,
+    noise: Option<&[Matrix3<f64>]>,
+) -> Result<NormFit> {
     if x.len() != targets.len() {
         return Err(Error::Invalid(
             "observations and targets differ in length".into(),
@@ -122,8 +171,22 @@ pub fn fit(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<NormFit> {
         v.extend(b.iter());
         DVector::from_vec(v)
     };
+    let free: Vec<usize> = (0..PARAM_NAMES.len())
+        .filter(|&k| !fixed.iter().any(|f| f == PARAM_NAMES[k]))
+        .collect();
+    let (cov_c, error_basis) = match noise {
+        None => (sol.covariance.clone(), ErrorBasis::Residuals),
+        // An L1 fit interpolates as many observations as it has parameters; neither the
+        // fixed-weight sandwich nor the asymptotic LAD formula is right for it on a dozen poses
+        // (they overstate it 1.25–1.4× in tests), so it keeps the residual-based errors.
+        Some(_) if loss == Loss::L1 => (sol.covariance.clone(), ErrorBasis::Residuals),
+        Some(noise) => {
+            let (cov, excess_var) = noise_covariance(&xs, &sol, &free, noise);
+            (cov, ErrorBasis::ObservationNoise { excess_var })
+        }
+    };
     let jp = lsq::numeric_jacobian(to_paper, &sol.params);
-    let cov = &jp * &sol.covariance * jp.transpose();
+    let cov = &jp * &cov_c * jp.transpose();
     let mut s_std = Matrix3::zeros();
     for (k, &(i, j)) in TRI.iter().enumerate() {
         s_std[(i, j)] = cov[(k, k)].max(0.0).sqrt();
@@ -142,7 +205,69 @@ pub fn fit(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<NormFit> {
         observability: obs,
         fixed,
         loss,
+        error_basis,
     })
+}
+
+/// Covariance of the (C, B) parameters from the noise of each observation, and the excess
+/// variance τ² of one residual beyond it.
+///
+/// Residual i has variance Ωᵢ + τ², Ωᵢ = uᵢᵀ C Σᵢ Cᵀ uᵢ (uᵢ the unit corrected vector: only noise
+/// along it changes the norm). τ² by the method of moments on the (IRLS-weighted) residuals:
+/// E[Σ wᵢ rᵢ²] = Σ wᵢ (Ωᵢ + τ²)(1 − hᵢᵢ), h the hat matrix, clipped at 0. The covariance is the
+/// sandwich of weighted least squares with the final IRLS weights held fixed: exact for L2, and
+/// for Huber/Cauchy while no residual is down-weighted (on a dozen poses a Huber fit often
+/// interpolates most of them; the sandwich then still gives the right spread in tests).
+fn noise_covariance(
+    xs: &[Vector3<f64>],
+    sol: &lsq::Solution,
+    free: &[usize],
+    noise: &[Matrix3<f64>],
+) -> (DMatrix<f64>, f64) {
+    let np = sol.params.len();
+    let m = xs.len();
+    let (c, b) = unpack(&sol.params);
+    let omega: Vec<f64> = xs
+        .iter()
+        .zip(noise)
+        .map(|(x, n)| {
+            let u = (c * x - b).normalize();
+            (u.transpose() * c * n * c.transpose() * u)[(0, 0)].max(0.0)
+        })
+        .collect();
+    let jf = sol.jacobian.select_columns(free);
+    let w: Vec<f64> = sol.weights.iter().copied().collect();
+    let mut jw = jf.clone();
+    for i in 0..m {
+        jw.row_mut(i).scale_mut(w[i]);
+    }
+    let out = DMatrix::zeros(np, np);
+    let Some(a_inv) = (jf.transpose() * &jw).try_inverse() else {
+        return (out, 0.0);
+    };
+    let (mut lhs, mut rhs) = (0.0, 0.0);
+    for i in 0..m {
+        let h = w[i] * (jf.row(i) * &a_inv * jf.row(i).transpose())[(0, 0)];
+        let r = sol.residuals[i];
+        lhs += w[i] * r * r - w[i] * omega[i] * (1.0 - h);
+        rhs += w[i] * (1.0 - h);
+    }
+    let tau2 = if rhs > 0.0 { (lhs / rhs).max(0.0) } else { 0.0 };
+    // As Σ varᵢ gᵢgᵢᵀ with g = A⁻¹Jᵀw: positive semi-definite by construction, also when a robust
+    // fit interpolates most observations and A is ill-conditioned.
+    let g = &a_inv * jw.transpose();
+    let mut gv = g.clone();
+    for i in 0..m {
+        gv.column_mut(i).scale_mut(omega[i] + tau2);
+    }
+    let cov_free = gv * g.transpose();
+    let mut cov = out;
+    for (a, &ia) in free.iter().enumerate() {
+        for (b, &ib) in free.iter().enumerate() {
+            cov[(ia, ib)] = cov_free[(a, b)];
+        }
+    }
+    (cov, tau2)
 }
 
 /// Leave-one-out RMS of the norm residual: each observation predicted by a fit to all others
@@ -168,4 +293,99 @@ pub fn leave_one_out_rms(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<
         s2 += r * r;
     }
     Ok((s2 / x.len().max(1) as f64).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_distr::StandardNormal;
+
+    /// Poses in random directions, heteroscedastic noise (per pose and axis) plus an optional
+    /// between-pose excess the given covariances do not contain.
+    fn poses(
+        r: &mut rand_chacha::ChaCha8Rng,
+        s: &Matrix3<f64>,
+        b: &Vector3<f64>,
+        excess: f64,
+    ) -> (Vec<[f64; 3]>, Vec<Matrix3<f64>>) {
+        let mut x = Vec::new();
+        let mut cov = Vec::new();
+        for _ in 0..14 {
+            let mut n = || r.sample::<f64, _>(StandardNormal);
+            let d = Vector3::new(n(), n(), n()).normalize();
+            let sd = Vector3::new(1e-3, 2e-3, 4e-3) * (0.5 + r.random::<f64>());
+            let mut n = || r.sample::<f64, _>(StandardNormal);
+            let e = Vector3::new(sd.x * n(), sd.y * n(), sd.z * n());
+            let extra = d * excess * n();
+            x.push((s * (d * 9.81 + b) + e + extra).into());
+            cov.push(Matrix3::from_diagonal(&sd.component_mul(&sd)));
+        }
+        (x, cov)
+    }
+
+    fn z2(f: &NormFit, s: &Matrix3<f64>, b: &Vector3<f64>) -> Vec<f64> {
+        let mut z: Vec<f64> = TRI
+            .iter()
+            .map(|&(i, j)| ((f.triad.s[(i, j)] - s[(i, j)]) / f.s_std[(i, j)]).powi(2))
+            .collect();
+        z.extend((0..3).map(|i| ((f.triad.b[i] - b[i]) / f.b_std[i]).powi(2)));
+        z
+    }
+
+    /// With the noise of each pose known, z = (estimate − truth)/SE has unit variance even with
+    /// 14 poses (5 residual degrees of freedom), for L2 and Huber, where the residual scatter
+    /// alone would give a t-distribution with 5 degrees of freedom (mean z² 5/3).
+    #[test]
+    fn known_noise_gives_calibrated_errors() {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let s = Matrix3::new(1.01, 0.0, 0.0, 0.004, 0.98, 0.0, -0.006, 0.002, 1.02);
+        let b = Vector3::new(0.05, -0.08, 0.12);
+        let seeds = 300;
+        for loss in [Loss::L2, Loss::Huber] {
+            let mut all = Vec::new();
+            for _ in 0..seeds {
+                let (x, cov) = poses(&mut r, &s, &b, 0.0);
+                let f = fit_with_noise(&x, &[9.81; 14], loss, &cov).unwrap();
+                all.extend(z2(&f, &s, &b));
+                assert!(matches!(f.error_basis, ErrorBasis::ObservationNoise { .. }));
+            }
+            let m = all.iter().sum::<f64>() / all.len() as f64;
+            // The clipped moment estimate of the excess adds a little when the residuals happen
+            // to be large, so the SE is slightly conservative: mean z² a bit below 1.
+            assert!(
+                m > 0.75 && m < 1.0 + 3.0 * (2.0 / seeds as f64).sqrt(),
+                "{loss:?}: mean z² {m}"
+            );
+        }
+    }
+
+    /// A between-pose excess not in the supplied covariances (here larger than the pose noise) is
+    /// found from the residuals and enters the standard errors. Resting on 5 residual degrees of
+    /// freedom, z is then at best t-distributed with 5 degrees of freedom (mean z² 5/3); without
+    /// the excess it would be ~7 (excess² + noise² over noise²).
+    #[test]
+    fn excess_between_poses_is_estimated() {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let s = Matrix3::identity();
+        let b = Vector3::new(0.02, 0.03, -0.01);
+        let (seeds, excess) = (300, 5e-3);
+        let (mut all, mut tau2) = (Vec::new(), 0.0);
+        for _ in 0..seeds {
+            let (x, cov) = poses(&mut r, &s, &b, excess);
+            let f = fit_with_noise(&x, &[9.81; 14], Loss::L2, &cov).unwrap();
+            all.extend(z2(&f, &s, &b));
+            if let ErrorBasis::ObservationNoise { excess_var } = f.error_basis {
+                tau2 += excess_var;
+            }
+        }
+        let m = all.iter().sum::<f64>() / all.len() as f64;
+        let tau2 = tau2 / seeds as f64;
+        assert!(
+            (tau2.sqrt() / excess - 1.0).abs() < 0.25,
+            "excess {} vs {excess}",
+            tau2.sqrt()
+        );
+        assert!(m > 0.8 && m < 5.0 / 3.0 * 1.15, "mean z² {m}");
+    }
 }
