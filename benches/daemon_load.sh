@@ -6,7 +6,8 @@
 #
 # Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder,
 # DETECTOR=shoe|adaptive (default adaptive, the tracker default), CORE (default 0) is the core
-# the daemon is pinned to; the generator runs on the other core(s).
+# the daemon is pinned to (all its threads: readers, processing, recording); the generator runs
+# on the other core. CORE=none runs both unpinned (the daemon may then use both cores).
 #
 # For each N it reports: whether every sample arrived (zero loss inside the daemon: no bytes
 # dropped at the queue, no sample missing on any device), the daemon's CPU use (user + sys over
@@ -27,7 +28,12 @@ GEN=$TARGET/release/examples/loadgen
 CAL=crates/basestation/tests/data/model_calibration.toml
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
-OTHER=$(( CORE == 0 ? 1 : 0 ))
+if [ "$CORE" = none ]; then
+  PIN_D=(); PIN_G=()
+else
+  OTHER=$(( CORE == 0 ? 1 : 0 ))
+  PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
+fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}"
 printf '%6s %10s %9s %10s %11s %9s %9s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms
@@ -37,13 +43,13 @@ for N in "${NS[@]}"; do
   REC_ARGS=(--record "$WORK/load.mcap")
   [ "${RECORD:-1}" = 0 ] && REC_ARGS=()
   # The daemon runs a little longer than the generator so that the tail is processed.
-  taskset -c "$CORE" /usr/bin/time -v -o "$WORK/time.txt" \
+  "${PIN_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
     "$BIN" run --quiet --source "tcp-listen:127.0.0.1:$PORT" --calibration "$CAL" --track \
     --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
     > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &
   DPID=$!
   sleep 0.5
-  taskset -c "$OTHER" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" \
+  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" \
     2> "$WORK/gen.txt"
   wait "$DPID"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'

@@ -195,3 +195,45 @@ fn a_bad_calibration_file_stops_the_start_with_its_name() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.toml"), "{err}");
 }
+
+#[test]
+fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
+    // A file-size limit makes the disk "full" after 256 KiB of recording (SIGXFSZ ignored, so
+    // the write fails with EFBIG as on a full disk); the walk needs about 2.5 MB.
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("full.mcap");
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(r#"trap '' XFSZ; ulimit -f 512; exec "$0" "$@""#)
+        .arg(env!("CARGO_BIN_EXE_basestation"))
+        .args(["run", "--track", "--source", "sim:walk", "--record"])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stderr.contains("recording stopped"), "{stderr}");
+    assert!(stdout.contains("STOPPED EARLY"), "{stdout}");
+    // Decoding and tracking went on to the end of the walk (42,848 samples reach the daemon on
+    // the default channel; the tracker's poses cover all of them).
+    let tracked = stdout
+        .split("tracked ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse::<u64>().ok())
+        .unwrap_or(0);
+    assert!(tracked > 42_000, "{stdout}");
+    // What reached the disk is a readable, recoverable recording up to the failure.
+    let fixed = dir.path().join("fixed.mcap");
+    let r = bin()
+        .args(["mcap", "recover"])
+        .arg(&rec)
+        .arg("--out")
+        .arg(&fixed)
+        .output()
+        .unwrap();
+    assert!(fixed.exists(), "{}", String::from_utf8_lossy(&r.stderr));
+}

@@ -135,6 +135,17 @@ pub fn run_sources(args: &Args, mut station: Station) -> Result<RunOutcome> {
     {
         station = station.with_latency_clock(Arc::new(feed.clock()));
     }
+    // A device on the air cannot be paused: if the recording falls behind, what it cannot take
+    // is dropped and counted rather than stalling decoding and tracking. Replays and fast
+    // simulations wait instead, so their recordings are complete.
+    let live = args.sources.iter().any(|s| match s {
+        SourceSpec::File(_) => false,
+        SourceSpec::Sim { .. } => args.realtime,
+        _ => true,
+    });
+    if live {
+        station = station.dropping_when_behind();
+    }
     let handles = spawn_sources(&feed, &args.sources, args.realtime)?;
     run_with(feed, rx, handles, station, duration, quiet)
 }
@@ -274,9 +285,9 @@ pub fn print_live_summary(st: &Station) {
     }
     println!("live processing:");
     for ((stream, dev), live) in &st.live {
-        let mut line = format!("  stream {} device {dev}:", st.receiver_of(*stream));
+        let mut line = String::new();
         if let Some(c) = &live.corrector {
-            line += " calibrated";
+            line += "calibrated";
             if c.samples_without_temperature > 0 {
                 line += &format!(
                     " ({} samples before the first temperature, no drift removed)",
@@ -297,8 +308,11 @@ pub fn print_live_summary(st: &Station) {
                 .map(|w| (w[1].pos - w[0].pos).xy().norm())
                 .sum();
             let end = live.trajectory.last().map(|p| p.pos);
+            if !line.is_empty() {
+                line += "; ";
+            }
             line += &format!(
-                "; tracked {} poses (pose delay {:.2} s from the detector's look-ahead), path {:.1} m{}",
+                "tracked {} poses (pose delay {:.2} s from the detector's look-ahead), path {:.1} m{}",
                 live.poses,
                 t.latency_s(),
                 path,
@@ -315,7 +329,7 @@ pub fn print_live_summary(st: &Station) {
                 );
             }
         }
-        println!("{line}");
+        println!("  stream {} device {dev}: {line}", st.receiver_of(*stream));
     }
     if let (Some(p50), Some(p99), Some(max)) = (
         st.latency.quantile_s(0.5),
@@ -358,14 +372,14 @@ pub fn run(args: Args) -> Result<ExitCode> {
         cal_meta,
     )?
     .with_live(live)?;
-    let out = run_sources(&args, station)?;
+    let mut out = run_sources(&args, station)?;
     print_link_summary(&out);
     print_live_summary(&out.station);
     if let Some(dir) = &args.csv_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let receivers = out.station.receivers.clone();
         let receiver_of = |s: u32| receivers.get(&s).copied().unwrap_or(s);
-        for ((stream, dev), c) in out.station.collected {
+        for ((stream, dev), c) in std::mem::take(&mut out.station.collected) {
             let p = out.streams.get(&stream).map(|s| &s.pipeline);
             if let Some(p) = p {
                 let path = dir.join(format!("stream{}-device{dev}.csv", receiver_of(stream)));
@@ -397,11 +411,20 @@ pub fn run(args: Args) -> Result<ExitCode> {
         }
     }
     if let Some(p) = &out.station.record_path {
-        println!(
-            "recording: {} ({} messages)",
-            p.display(),
-            out.station.recorded_messages
-        );
+        match out.station.recording_failed() {
+            Some(e) => println!("recording: {} STOPPED EARLY: {e}", p.display()),
+            None => println!(
+                "recording: {} ({} messages)",
+                p.display(),
+                out.station.recorded_messages
+            ),
+        }
+        let dropped = out.station.recording_dropped();
+        if dropped > 0 {
+            println!(
+                "  WARNING: {dropped} messages not recorded: the recording thread fell behind (the live pipeline kept them)"
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -22,6 +22,10 @@ pub trait Sink {
     }
     /// One decoded event of `stream`.
     fn event(&mut self, stream: StreamId, host_time_s: f64, ev: &Event) -> Result<()>;
+    /// Called after each input's events: hand what was produced on (batching point).
+    fn end_of_input(&mut self) -> Result<()> {
+        Ok(())
+    }
     /// Called at least every 100 ms of host time, for timers (recording flush).
     fn tick(&mut self, _host_time_s: f64) -> Result<()> {
         Ok(())
@@ -118,6 +122,7 @@ impl<S: Sink> Engine<S> {
                 }
                 self.events = events;
                 self.tick(host_time_s);
+                self.each_sink(|s| s.end_of_input());
             }
             Input::Closed { stream, reason } => {
                 if let Some(st) = self.streams.get_mut(&stream) {
@@ -150,7 +155,10 @@ impl<S: Sink> Engine<S> {
         while keep_going() {
             match rx.recv_timeout(Duration::from_millis(100)) {
                 Ok(input) => self.handle(input),
-                Err(RecvTimeoutError::Timeout) => self.tick(now_s()),
+                Err(RecvTimeoutError::Timeout) => {
+                    self.tick(now_s());
+                    self.each_sink(|s| s.end_of_input());
+                }
                 Err(RecvTimeoutError::Disconnected) => break,
             }
         }

@@ -6,13 +6,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use pipeline::{Event, RecordingBuilder};
-use recording::mcap::ros2::{self, Header, Time};
-use recording::mcap::{DeviceId, Recorder, RecorderOptions, SessionInfo, TempSensor};
+use recording::mcap::{DeviceId, SessionInfo, TempSensor};
 use serde::Serialize;
 
 use super::engine::Sink;
 use super::feed::StreamId;
 use super::live::{DeviceLive, Latency, LiveOptions};
+use super::writer::{Op, Writer};
 
 /// The host clock, s since the session started (the feed's clock).
 pub type Clock = std::sync::Arc<dyn Fn() -> f64 + Send + Sync>;
@@ -42,6 +42,8 @@ pub struct LinkStats {
     pub receiver_crc_rejected: u64,
     /// Poses the live trackers produced.
     pub poses: u64,
+    /// Messages the recording thread could not take because it fell behind (live sources).
+    pub recording_dropped: u64,
     /// Median frame-arrival → pose latency so far, s (live sources with `--track`).
     pub pose_latency_p50_s: Option<f64>,
     /// 99th percentile of that latency, s.
@@ -60,7 +62,7 @@ pub struct Collected {
 
 /// The station sink.
 pub struct Station {
-    recorder: Option<Recorder>,
+    writer: Option<Writer>,
     /// Where the recording goes.
     pub record_path: Option<PathBuf>,
     /// Samples of each (stream, device).
@@ -74,7 +76,6 @@ pub struct Station {
     // Raw bytes are recorded in whole USB frames so that frames of different streams never
     // interleave mid-frame in the one raw channel.
     pending: BTreeMap<StreamId, Vec<u8>>,
-    frame_id: String,
     info_written: BTreeSet<(StreamId, u8)>,
     /// Recording statistics after finish.
     pub recorded_messages: u64,
@@ -103,19 +104,12 @@ impl Station {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        let recorder = match &record {
-            Some(p) => {
-                let mut r = Recorder::create(p, session, RecorderOptions::default())
-                    .with_context(|| format!("creating recording {}", p.display()))?;
-                if let Some((text, source)) = calibration {
-                    r.write_calibration(text, Some(source))?;
-                }
-                Some(r)
-            }
+        let writer = match &record {
+            Some(p) => Some(Writer::start(p, session, calibration, true)?),
             None => None,
         };
         Ok(Self {
-            recorder,
+            writer,
             record_path: record,
             collected: BTreeMap::new(),
             collect,
@@ -124,7 +118,6 @@ impl Station {
             receiver_crc: BTreeMap::new(),
             last_stats_s: f64::NEG_INFINITY,
             pending: BTreeMap::new(),
-            frame_id: "imu".into(),
             info_written: BTreeSet::new(),
             recorded_messages: 0,
             receivers: BTreeMap::new(),
@@ -143,6 +136,31 @@ impl Station {
         DeviceLive::new(&opts, 640.0).context("live processing")?;
         self.live_opts = opts;
         Ok(self)
+    }
+
+    /// Live sources cannot wait: when the recording thread falls behind, what it cannot take is
+    /// dropped and counted (`recording_dropped`) instead of stalling decoding and tracking.
+    pub fn dropping_when_behind(mut self) -> Self {
+        if let Some(w) = self.writer.as_mut() {
+            w.set_wait_when_full(false);
+        }
+        self
+    }
+
+    /// Messages the recording thread could not take (live sources only).
+    pub fn recording_dropped(&self) -> u64 {
+        self.writer.as_ref().map_or(0, |w| w.dropped)
+    }
+
+    /// Why the recording stopped early, if it did.
+    pub fn recording_failed(&self) -> Option<&str> {
+        self.writer.as_ref().and_then(|w| w.failed.as_deref())
+    }
+
+    fn op(&mut self, op: Op) {
+        if let Some(w) = self.writer.as_mut() {
+            w.push(op);
+        }
     }
 
     /// Measures frame-arrival → pose latency against `clock` (the clock that stamped the
@@ -177,31 +195,13 @@ impl Station {
         }
     }
 
-    fn write_pose(&mut self, dev: DeviceId, ns: u64, seq: u32, p: &ekf::NavState) -> Result<()> {
-        if let Some(rec) = self.recorder.as_mut() {
-            let q = p.q_nb.quaternion();
-            let msg = ros2::PoseStamped {
-                header: Header {
-                    stamp: Time::from_ns((p.t.max(0.0) * 1e9) as u64),
-                    frame_id: "nav".into(),
-                },
-                pose: ros2::Pose {
-                    position: ros2::Point {
-                        x: p.pos.x,
-                        y: p.pos.y,
-                        z: p.pos.z,
-                    },
-                    orientation: ros2::Quaternion {
-                        x: q.i,
-                        y: q.j,
-                        z: q.k,
-                        w: q.w,
-                    },
-                },
-            };
-            rec.write_pose(dev, ns, seq, &msg)?;
-        }
-        Ok(())
+    fn write_pose(&mut self, dev: DeviceId, ns: u64, seq: u32, p: &ekf::NavState) {
+        self.op(Op::Pose {
+            dev,
+            ns,
+            seq,
+            state: *p,
+        });
     }
 
     /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
@@ -215,7 +215,7 @@ impl Station {
                 self.latency.record(c() - s.host_time_s);
             }
             if keep {
-                self.write_pose(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &p)?;
+                self.write_pose(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &p);
             }
         }
         Ok(())
@@ -223,13 +223,6 @@ impl Station {
 
     fn ns(&self, host_time_s: f64) -> u64 {
         self.epoch_ns + (host_time_s.max(0.0) * 1e9) as u64
-    }
-
-    fn header(&self, t_s: f64) -> Header {
-        Header {
-            stamp: Time::from_ns((t_s.max(0.0) * 1e9) as u64),
-            frame_id: self.frame_id.clone(),
-        }
     }
 }
 
@@ -253,10 +246,12 @@ impl Sink for Station {
         // the raw channels is their numbering and a replay numbers them the same way.
         let next = self.receivers.len() as u32;
         let receiver = *self.receivers.entry(stream).or_insert(next);
-        if let Some(rec) = self.recorder.as_mut() {
-            rec.write_raw_from(receiver, ns, &pending[..end])?;
-        }
-        pending.drain(..end);
+        let bytes: Vec<u8> = pending.drain(..end).collect();
+        self.op(Op::Raw {
+            receiver,
+            ns,
+            bytes,
+        });
         Ok(())
     }
 
@@ -281,12 +276,15 @@ impl Sink for Station {
                         c.truncated = true;
                     }
                 }
-                let header = self.header(s.t_s);
                 let dev = self.device_id(stream, s.device);
-                if let Some(rec) = self.recorder.as_mut() {
-                    let msg = ros2::Imu::without_orientation(header, s.gyro_radps, s.accel_mps2);
-                    rec.write_imu(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &msg)?;
-                }
+                self.op(Op::Imu {
+                    dev,
+                    ns,
+                    seq: (s.index & 0xFFFF_FFFF) as u32,
+                    t_s: s.t_s,
+                    gyro_radps: s.gyro_radps,
+                    accel_mps2: s.accel_mps2,
+                });
                 if self.is_live() {
                     self.live_imu(stream, ns, s)?;
                 }
@@ -300,34 +298,30 @@ impl Sink for Station {
                 if self.is_live() {
                     self.live_device(stream, a.device)?.aux(a);
                 }
-                let header = self.header(a.t_s);
                 let dev = self.device_id(stream, a.device);
-                if let Some(rec) = self.recorder.as_mut() {
-                    let seq = (a.index & 0xFFFF_FFFF) as u32;
-                    if let Some(m) = a.mag_ut {
-                        let msg = ros2::MagneticField {
-                            header: header.clone(),
-                            magnetic_field: ros2::Vector3 {
-                                x: m[0] * 1e-6,
-                                y: m[1] * 1e-6,
-                                z: m[2] * 1e-6,
-                            },
-                            magnetic_field_covariance: [0.0; 9],
-                        };
-                        rec.write_mag(dev, ns, seq, &msg)?;
-                    }
-                    for (sensor, t) in [
-                        (TempSensor::Mcu, a.temp_mcu_c),
-                        (TempSensor::Gyro, a.temp_gyro_c),
-                    ] {
-                        if let Some(t) = t {
-                            let msg = ros2::Temperature {
-                                header: header.clone(),
-                                temperature: t,
-                                variance: 0.0,
-                            };
-                            rec.write_temperature(dev, sensor, ns, seq, &msg)?;
-                        }
+                let seq = (a.index & 0xFFFF_FFFF) as u32;
+                if let Some(mag_ut) = a.mag_ut {
+                    self.op(Op::Mag {
+                        dev,
+                        ns,
+                        seq,
+                        t_s: a.t_s,
+                        mag_ut,
+                    });
+                }
+                for (sensor, t) in [
+                    (TempSensor::Mcu, a.temp_mcu_c),
+                    (TempSensor::Gyro, a.temp_gyro_c),
+                ] {
+                    if let Some(temp_c) = t {
+                        self.op(Op::Temp {
+                            dev,
+                            sensor,
+                            ns,
+                            seq,
+                            t_s: a.t_s,
+                            temp_c,
+                        });
                     }
                 }
             }
@@ -340,8 +334,9 @@ impl Sink for Station {
                     }
                 }
                 let dev = self.device_id(stream, *device);
-                if let Some(rec) = self.recorder.as_mut() {
-                    let m = BTreeMap::from([
+                // Once per device and session is enough: INFO repeats every second.
+                if self.writer.is_some() && self.info_written.insert((stream, *device)) {
+                    let meta = BTreeMap::from([
                         (
                             "firmware_version".to_string(),
                             info.firmware_version.to_string(),
@@ -365,10 +360,7 @@ impl Sink for Station {
                         ("cal_adc_15t30".to_string(), info.cal_adc_15t30.to_string()),
                         ("cal_adc_15t85".to_string(), info.cal_adc_15t85.to_string()),
                     ]);
-                    // Once per device and session is enough: INFO repeats every second.
-                    if self.info_written.insert((stream, *device)) {
-                        rec.write_device_info(dev, m)?;
-                    }
+                    self.op(Op::DeviceInfo { dev, meta });
                 }
             }
             Event::Gap { missing, .. } => self.link.samples_missing += missing,
@@ -384,17 +376,29 @@ impl Sink for Station {
         Ok(())
     }
 
+    fn end_of_input(&mut self) -> Result<()> {
+        if let Some(msg) = self.writer.as_mut().and_then(Writer::hand_over) {
+            // The recording is over; decoding, live tracking and collection go on.
+            let msg = format!("ERROR: recording stopped: {msg} (the live pipeline goes on)");
+            eprintln!("basestation: {msg}");
+            self.notices.push(msg);
+        }
+        Ok(())
+    }
+
     fn tick(&mut self, host_time_s: f64) -> Result<()> {
         let ns = self.ns(host_time_s);
-        if let Some(rec) = self.recorder.as_mut() {
+        if self.writer.is_some() {
             if host_time_s - self.last_stats_s >= 1.0 {
                 self.last_stats_s = host_time_s;
                 self.link.host_time_s = host_time_s;
                 self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
                 self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
-                rec.write_link_stats(ns, &self.link)?;
+                self.link.recording_dropped = self.recording_dropped();
+                let stats = Box::new(self.link.clone());
+                self.op(Op::Stats { ns, stats });
             }
-            rec.maybe_flush(ns)?;
+            self.op(Op::Tick(ns));
         }
         Ok(())
     }
@@ -413,23 +417,29 @@ impl Sink for Station {
             for (p, keep) in rest {
                 if keep {
                     let ns = self.ns(self.link.host_time_s);
-                    self.write_pose(dev, ns, 0, &p)?;
+                    self.write_pose(dev, ns, 0, &p);
                 }
             }
         }
         self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
         self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
-        if let Some(mut rec) = self.recorder.take() {
-            let ns = self.ns(self.link.host_time_s);
-            for (_, p) in std::mem::take(&mut self.pending) {
-                if !p.is_empty() {
-                    rec.write_raw(ns, &p)?;
-                }
+        let ns = self.ns(self.link.host_time_s);
+        for (stream, p) in std::mem::take(&mut self.pending) {
+            if !p.is_empty() {
+                let receiver = self.receiver_of(stream);
+                self.op(Op::Raw {
+                    receiver,
+                    ns,
+                    bytes: p,
+                });
             }
-            let (file, stats) = rec.finish()?;
+        }
+        // A recording that already failed has said so; the rest of the run is not affected.
+        if let Some(w) = self.writer.as_mut()
+            && w.failed.is_none()
+        {
+            let stats = w.finish()?;
             self.recorded_messages = stats.messages;
-            let file = file.into_inner().map_err(|e| e.into_error())?;
-            file.sync_all()?;
         }
         Ok(())
     }

@@ -1,0 +1,321 @@
+//! The recording thread: MCAP encoding, compression and file writes off the processing thread,
+//! behind a bounded queue, so a slow or full disk never stalls decoding and live tracking.
+//!
+//! Live sources drop (and count) what the queue cannot take; replays and fast simulations wait,
+//! so their recordings are complete. A write error ends the recording thread; the processing
+//! thread learns of it at its next hand-over and goes on without recording.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow};
+use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
+use recording::mcap::ros2::{self, Header, Time};
+use recording::mcap::{
+    DeviceId, Recorder, RecorderOptions, RecorderStats, SessionInfo, TempSensor,
+};
+
+use super::station::LinkStats;
+
+/// One thing to record; times are log times in ns since the Unix epoch.
+pub enum Op {
+    /// Raw USB frames of a receiver.
+    Raw {
+        /// Receiver number.
+        receiver: u32,
+        /// Log time, ns.
+        ns: u64,
+        /// Bytes (whole COBS frames).
+        bytes: Vec<u8>,
+    },
+    /// An IMU sample (nominal SI units).
+    Imu {
+        /// Device.
+        dev: DeviceId,
+        /// Log time, ns.
+        ns: u64,
+        /// Sample index (low 32 bits).
+        seq: u32,
+        /// Device time, s.
+        t_s: f64,
+        /// Angular rate, rad/s.
+        gyro_radps: [f64; 3],
+        /// Specific force, m/s².
+        accel_mps2: [f64; 3],
+    },
+    /// A magnetometer reading, µT.
+    Mag {
+        /// Device.
+        dev: DeviceId,
+        /// Log time, ns.
+        ns: u64,
+        /// Sample index.
+        seq: u32,
+        /// Device time, s.
+        t_s: f64,
+        /// Field, µT.
+        mag_ut: [f64; 3],
+    },
+    /// A temperature, °C.
+    Temp {
+        /// Device.
+        dev: DeviceId,
+        /// Which sensor.
+        sensor: TempSensor,
+        /// Log time, ns.
+        ns: u64,
+        /// Sample index.
+        seq: u32,
+        /// Device time, s.
+        t_s: f64,
+        /// Temperature, °C.
+        temp_c: f64,
+    },
+    /// A pose of the live tracker.
+    Pose {
+        /// Device.
+        dev: DeviceId,
+        /// Log time, ns.
+        ns: u64,
+        /// Sample index.
+        seq: u32,
+        /// The state.
+        state: ekf::NavState,
+    },
+    /// Link statistics snapshot.
+    Stats {
+        /// Log time, ns.
+        ns: u64,
+        /// The counters.
+        stats: Box<LinkStats>,
+    },
+    /// A device's INFO content as metadata.
+    DeviceInfo {
+        /// Device.
+        dev: DeviceId,
+        /// Keys and values.
+        meta: BTreeMap<String, String>,
+    },
+    /// Flush timer at log time `ns`.
+    Tick(u64),
+}
+
+/// Handle of the recording thread.
+pub struct Writer {
+    tx: Option<Sender<Vec<Op>>>,
+    thread: Option<std::thread::JoinHandle<Result<RecorderStats>>>,
+    batch: Vec<Op>,
+    wait_when_full: bool,
+    /// Ops dropped because the recording thread fell behind.
+    pub dropped: u64,
+    /// Why the recording stopped early, once it did.
+    pub failed: Option<String>,
+}
+
+/// Batches queued between the processing and the recording thread. One batch is what one read
+/// of one source produced, so this bounds the hold-up to a few MB whatever the load.
+const QUEUE_BATCHES: usize = 256;
+
+impl Writer {
+    /// Creates the recording at `path` (errors here stop the start) and starts its thread.
+    /// `wait_when_full`: replays and fast simulations wait for the writer instead of dropping.
+    pub fn start(
+        path: &Path,
+        session: &SessionInfo,
+        calibration: Option<(&str, &str)>,
+        wait_when_full: bool,
+    ) -> Result<Self> {
+        let mut rec = Recorder::create(path, session, RecorderOptions::default())
+            .with_context(|| format!("creating recording {}", path.display()))?;
+        if let Some((text, source)) = calibration {
+            rec.write_calibration(text, Some(source))?;
+        }
+        let (tx, rx) = bounded(QUEUE_BATCHES);
+        let thread = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || record(rec, rx))
+            .context("starting the recording thread")?;
+        Ok(Self {
+            tx: Some(tx),
+            thread: Some(thread),
+            batch: Vec::with_capacity(1024),
+            wait_when_full,
+            dropped: 0,
+            failed: None,
+        })
+    }
+
+    /// Whether a full queue makes the processing thread wait (`true`) or drop and count.
+    pub fn set_wait_when_full(&mut self, wait: bool) {
+        self.wait_when_full = wait;
+    }
+
+    /// Queues one op (sent with the rest of the batch at [`Writer::hand_over`]).
+    pub fn push(&mut self, op: Op) {
+        if self.tx.is_some() {
+            self.batch.push(op);
+        }
+    }
+
+    /// Hands the batch to the recording thread. Returns the error message the first time the
+    /// thread is found to have stopped.
+    pub fn hand_over(&mut self) -> Option<String> {
+        if self.batch.is_empty() {
+            return None;
+        }
+        let tx = self.tx.as_ref()?;
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(1024));
+        let n = batch.len() as u64;
+        let res = if self.wait_when_full {
+            tx.send(batch).map_err(|_| ())
+        } else {
+            match tx.try_send(batch) {
+                Ok(()) => Ok(()),
+                Err(TrySendError::Full(_)) => {
+                    self.dropped += n;
+                    Ok(())
+                }
+                Err(TrySendError::Disconnected(_)) => Err(()),
+            }
+        };
+        match res {
+            Ok(()) => None,
+            Err(()) => {
+                self.tx = None;
+                let msg = self.join().err().map_or_else(
+                    || "the recording thread ended".to_string(),
+                    |e| format!("{e:#}"),
+                );
+                self.failed = Some(msg.clone());
+                Some(msg)
+            }
+        }
+    }
+
+    fn join(&mut self) -> Result<RecorderStats> {
+        match self.thread.take() {
+            Some(t) => t
+                .join()
+                .map_err(|_| anyhow!("the recording thread panicked"))?,
+            None => Err(anyhow!(
+                "{}",
+                self.failed
+                    .clone()
+                    .unwrap_or_else(|| "recording already finished".into())
+            )),
+        }
+    }
+
+    /// Sends what is left, closes the queue and waits for the file to be finished.
+    pub fn finish(&mut self) -> Result<RecorderStats> {
+        if let Some(msg) = self.hand_over() {
+            return Err(anyhow!(msg));
+        }
+        self.tx = None;
+        self.join()
+    }
+}
+
+fn header(t_s: f64, frame_id: &str) -> Header {
+    Header {
+        stamp: Time::from_ns((t_s.max(0.0) * 1e9) as u64),
+        frame_id: frame_id.into(),
+    }
+}
+
+fn write(rec: &mut Recorder, op: Op) -> Result<()> {
+    match op {
+        Op::Raw {
+            receiver,
+            ns,
+            bytes,
+        } => rec.write_raw_from(receiver, ns, &bytes)?,
+        Op::Imu {
+            dev,
+            ns,
+            seq,
+            t_s,
+            gyro_radps,
+            accel_mps2,
+        } => {
+            let msg = ros2::Imu::without_orientation(header(t_s, "imu"), gyro_radps, accel_mps2);
+            rec.write_imu(dev, ns, seq, &msg)?;
+        }
+        Op::Mag {
+            dev,
+            ns,
+            seq,
+            t_s,
+            mag_ut,
+        } => {
+            let msg = ros2::MagneticField {
+                header: header(t_s, "imu"),
+                magnetic_field: ros2::Vector3 {
+                    x: mag_ut[0] * 1e-6,
+                    y: mag_ut[1] * 1e-6,
+                    z: mag_ut[2] * 1e-6,
+                },
+                magnetic_field_covariance: [0.0; 9],
+            };
+            rec.write_mag(dev, ns, seq, &msg)?;
+        }
+        Op::Temp {
+            dev,
+            sensor,
+            ns,
+            seq,
+            t_s,
+            temp_c,
+        } => {
+            let msg = ros2::Temperature {
+                header: header(t_s, "imu"),
+                temperature: temp_c,
+                variance: 0.0,
+            };
+            rec.write_temperature(dev, sensor, ns, seq, &msg)?;
+        }
+        Op::Pose {
+            dev,
+            ns,
+            seq,
+            state: p,
+        } => {
+            let q = p.q_nb.quaternion();
+            let msg = ros2::PoseStamped {
+                header: header(p.t, "nav"),
+                pose: ros2::Pose {
+                    position: ros2::Point {
+                        x: p.pos.x,
+                        y: p.pos.y,
+                        z: p.pos.z,
+                    },
+                    orientation: ros2::Quaternion {
+                        x: q.i,
+                        y: q.j,
+                        z: q.k,
+                        w: q.w,
+                    },
+                },
+            };
+            rec.write_pose(dev, ns, seq, &msg)?;
+        }
+        Op::Stats { ns, stats } => rec.write_link_stats(ns, &*stats)?,
+        Op::DeviceInfo { dev, meta } => rec.write_device_info(dev, meta)?,
+        Op::Tick(ns) => {
+            rec.maybe_flush(ns)?;
+        }
+    }
+    Ok(())
+}
+
+fn record(mut rec: Recorder, rx: Receiver<Vec<Op>>) -> Result<RecorderStats> {
+    for batch in rx {
+        for op in batch {
+            write(&mut rec, op)?;
+        }
+    }
+    let (file, stats) = rec.finish()?;
+    let file = file.into_inner().map_err(|e| e.into_error())?;
+    file.sync_all().context("syncing the recording to disk")?;
+    Ok(stats)
+}
