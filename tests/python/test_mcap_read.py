@@ -156,16 +156,17 @@ def test_killed_writer_file_streams_and_recovers(tmp_path):
 
 def test_daemon_live_poses_and_receivers_decode(tmp_path):
     """A daemon recording of two receivers with live tracking: every topic decodes with the
-    reference ROS 2 decoder, each receiver keeps its own topics, and the poses of the calibrated
-    unit at rest stay at the origin with unit quaternions (the calibration is unit 1's; the other
-    receiver's unit 2 is tracked uncalibrated-by-mistake, so only its decoding is checked)."""
+    reference ROS 2 decoder, each receiver keeps its own topics, and the poses of a unit at rest
+    stay at the origin with unit quaternions. Both receivers hear the same calibrated unit (seed 1,
+    the calibration's own): which of two concurrent sources becomes receiver 0 depends on whose
+    first frame is recorded first."""
     rec = tmp_path / "live.mcap"
     cal = ROOT / "crates/basestation/tests/data/model_calibration.toml"
     r = cargo(
         "-p", "basestation", "--bin", "basestation", "--", "run", "--quiet", "--track",
         "--calibration", str(cal),
         "--source", "sim:static,duration_s=4,seed=1",
-        "--source", "sim:static,duration_s=4,seed=2",
+        "--source", "sim:static,duration_s=4,seed=1",
         "--record", str(rec),
     )
     assert r.returncode == 0, r.stderr
@@ -178,8 +179,7 @@ def test_daemon_live_poses_and_receivers_decode(tmp_path):
         for _, channel, _, msg in reader.iter_decoded_messages(topics=["/imu/1/pose", "/rx1/imu/1/pose"]):
             poses[channel.topic] += 1
             p, q = msg.pose.position, msg.pose.orientation
-            if channel.topic == "/imu/1/pose":
-                assert max(abs(p.x), abs(p.y), abs(p.z)) < 0.01, p
+            assert max(abs(p.x), abs(p.y), abs(p.z)) < 0.01, (channel.topic, p)
             assert abs(q.w**2 + q.x**2 + q.y**2 + q.z**2 - 1) < 1e-9
             assert msg.header.frame_id == "nav"
     # 4 s at 640 Hz, every 10th pose recorded (the tracker's delay is flushed at the end).
