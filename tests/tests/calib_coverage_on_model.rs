@@ -252,18 +252,11 @@ fn turntable(seed: u64, extra: &[String]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Unit
 }
 
 /// The rotation-table fit with the reference vector (full 3×3 S and B; the reference fixes the
-/// frame, so the truth needs no canonical form), default loss, the CLI's segment rules, under
-/// white noise and quantisation. With the shipped ITG-3200 bias instability the standard errors
-/// are too small (docs/calibration.md, "End to end on the firmware model"): the table sweeps each
-/// axis from −400 to +400 °/s in order, so bias drift during the sweep is confounded with the
-/// scale factor and the segment errors are not independent, which the fit assumes.
-#[test]
-fn gyro_table_standard_errors_are_calibrated_under_white_noise() {
+/// frame, so the truth needs no canonical form), default loss, the CLI's segment rules, on the
+/// built-in `turntable` (rates interleaved), over `seeds` with `extra` settings.
+fn gyro_table_coverage(seeds: std::ops::Range<u64>, extra: &[String]) -> Coverage {
     let mut cov = Coverage::default();
-    let extra: Vec<String> = (0..3)
-        .map(|i| format!("device.gyro.noise.{i}.bias_instability=0"))
-        .collect();
-    for seed in 4000..4050u64 {
+    for seed in seeds {
         let (g, r, unit) = turntable(seed, &extra);
         let segs = calib::gyro::reference_segments(&r, 320, 64);
         assert_eq!(segs.len(), 27, "seed {seed}: 9 rates × 3 axes");
@@ -288,5 +281,26 @@ fn gyro_table_standard_errors_are_calibrated_under_white_noise() {
         }
         cov.seeds += 1;
     }
-    cov.assert_calibrated("gyro table", &G_NAMES);
+    cov
+}
+
+/// Under white noise and quantisation every parameter, offsets included, is calibrated.
+#[test]
+fn gyro_table_standard_errors_are_calibrated_under_white_noise() {
+    let extra: Vec<String> = (0..3)
+        .map(|i| format!("device.gyro.noise.{i}.bias_instability=0"))
+        .collect();
+    gyro_table_coverage(4000..4050, &extra).assert_calibrated("gyro table", &G_NAMES);
+}
+
+/// With the shipped ITG-3200 bias instability the scale and misalignment entries stay calibrated
+/// because the table's rates are interleaved (a monotonic −400 → +400 °/s sweep turned the drift
+/// into a scale error: within 1/2 SE 0.44/0.70). The offsets are printed, not asserted: the slow
+/// bias processes act as a constant over the run, so B is the offset during the calibration, not
+/// the turn-on bias the unit was drawn with (as for the accelerometer above).
+#[test]
+fn gyro_table_scale_errors_are_calibrated_with_bias_drift() {
+    let cov = gyro_table_coverage(4100..4150, &[]);
+    eprintln!("{}", cov.report("gyro table with bias drift"));
+    cov.assert_calibrated("gyro table S with bias drift", &G_NAMES[..9]);
 }
