@@ -257,7 +257,7 @@ fn turntable(seed: u64, extra: &[String]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Unit
 fn gyro_table_coverage(seeds: std::ops::Range<u64>, extra: &[String]) -> Coverage {
     let mut cov = Coverage::default();
     for seed in seeds {
-        let (g, r, unit) = turntable(seed, &extra);
+        let (g, r, unit) = turntable(seed, extra);
         let segs = calib::gyro::reference_segments(&r, 320, 64);
         assert_eq!(segs.len(), 27, "seed {seed}: 9 rates × 3 axes");
         let means: Vec<[f64; 3]> = segs
