@@ -182,6 +182,15 @@ def test_daemon_live_poses_and_receivers_decode(tmp_path):
             assert max(abs(p.x), abs(p.y), abs(p.z)) < 0.01, (channel.topic, p)
             assert abs(q.w**2 + q.x**2 + q.y**2 + q.z**2 - 1) < 1e-9
             assert msg.header.frame_id == "nav"
+        # The daemon encodes IMU messages without the generic serializer: the reference decoder
+        # must read them as sensor_msgs/Imu (a unit at rest: |a| ≈ g, orientation unknown).
+        imu = 0
+        for _, _, _, msg in reader.iter_decoded_messages(topics=["/imu/1/imu"]):
+            a = msg.linear_acceleration
+            assert abs((a.x**2 + a.y**2 + a.z**2) ** 0.5 - 9.81) < 0.3, a
+            assert msg.orientation_covariance[0] == -1.0 and msg.header.frame_id == "imu"
+            imu += 1
+        assert imu > 2500, imu
     # 4 s at 640 Hz, every 10th pose recorded (the tracker's delay is flushed at the end).
     for t in ["/imu/1/pose", "/rx1/imu/1/pose"]:
         assert 250 <= poses[t] <= 257, poses

@@ -238,8 +238,13 @@ fn write(rec: &mut Recorder, op: Op) -> Result<()> {
             gyro_radps,
             accel_mps2,
         } => {
-            let msg = ros2::Imu::without_orientation(header(t_s, "imu"), gyro_radps, accel_mps2);
-            rec.write_imu(dev, ns, seq, &msg)?;
+            let values = ros2::ImuValues {
+                stamp: Time::from_ns((t_s.max(0.0) * 1e9) as u64),
+                frame_id: "imu",
+                gyro_radps,
+                accel_mps2,
+            };
+            rec.write_imu_values(dev, ns, seq, &values)?;
         }
         Op::Mag {
             dev,

@@ -180,6 +180,59 @@ pub fn encode<T: Serialize>(msg: &T, out: &mut Vec<u8>) -> Result<(), cdr::Error
     cdr::serialize_into::<_, _, _, cdr::CdrLe>(&mut *out, msg, cdr::Infinite)
 }
 
+/// The values of a `sensor_msgs/Imu` without orientation: what the daemon has per sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuValues<'a> {
+    /// Time of the sample.
+    pub stamp: Time,
+    /// Coordinate frame.
+    pub frame_id: &'a str,
+    /// Angular rate, rad/s.
+    pub gyro_radps: [f64; 3],
+    /// Specific force, m/s².
+    pub accel_mps2: [f64; 3],
+}
+
+/// Encodes `Imu::without_orientation` of `v` into `out` (cleared first) with the same bytes as
+/// [`encode`], without building the message: the daemon writes one per sample, and the generic
+/// serializer plus the `String` it needs cost more than the rest of the recording path.
+pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
+    let (stamp, frame_id, gyro_radps, accel_mps2) =
+        (v.stamp, v.frame_id, v.gyro_radps, v.accel_mps2);
+    out.clear();
+    // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
+    out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+    out.extend_from_slice(&stamp.sec.to_le_bytes());
+    out.extend_from_slice(&stamp.nanosec.to_le_bytes());
+    let len = u32::try_from(frame_id.len() + 1).unwrap_or(u32::MAX);
+    out.extend_from_slice(&len.to_le_bytes());
+    out.extend_from_slice(frame_id.as_bytes());
+    out.push(0);
+    while !(out.len() - 4).is_multiple_of(8) {
+        out.push(0);
+    }
+    let mut f = |v: f64| out.extend_from_slice(&v.to_le_bytes());
+    // orientation (x, y, z, w) = identity, marked unknown by covariance[0] = -1.
+    for v in [0.0, 0.0, 0.0, 1.0, -1.0] {
+        f(v);
+    }
+    for _ in 0..8 {
+        f(0.0);
+    }
+    for v in gyro_radps {
+        f(v);
+    }
+    for _ in 0..9 {
+        f(0.0);
+    }
+    for v in accel_mps2 {
+        f(v);
+    }
+    for _ in 0..9 {
+        f(0.0);
+    }
+}
+
 /// Decodes a ROS 2 CDR message (either byte order) written by any ROS 2 tool.
 pub fn decode<'de, T: Deserialize<'de>>(bytes: &[u8]) -> Result<T, cdr::Error> {
     cdr::deserialize_from::<_, T, _>(bytes, cdr::Bounded(bytes.len() as u64))
@@ -284,6 +337,40 @@ geometry_msgs/Pose pose\n",
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn direct_imu_encoding_is_the_serializers_byte_for_byte() {
+        let mut fast = Vec::new();
+        let mut slow = Vec::new();
+        for frame_id in [
+            "",
+            "a",
+            "imu",
+            "imu_12",
+            "abcdefg",
+            "abcdefgh",
+            "nav-frame-123",
+        ] {
+            let stamp = Time {
+                sec: 1_700_000_123,
+                nanosec: 987_654_321,
+            };
+            let (g, a) = ([0.1, -2.5e-3, 7.0], [-9.81, 1e-300, f64::MAX]);
+            let v = ImuValues {
+                stamp,
+                frame_id,
+                gyro_radps: g,
+                accel_mps2: a,
+            };
+            encode_imu_without_orientation(&v, &mut fast);
+            let h = Header {
+                stamp,
+                frame_id: frame_id.into(),
+            };
+            encode(&Imu::without_orientation(h, g, a), &mut slow).unwrap();
+            assert_eq!(fast, slow, "frame_id {frame_id:?}");
+        }
+    }
 
     fn header() -> Header {
         Header {

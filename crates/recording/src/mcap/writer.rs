@@ -383,6 +383,26 @@ impl<W: Write + Seek> Recorder<W> {
         self.write_ros(device.into(), Kind::Imu, log_ns, sequence, msg)
     }
 
+    /// Like [`Recorder::write_imu`] for a message without orientation, encoded directly from the
+    /// values (no message built).
+    pub fn write_imu_values(
+        &mut self,
+        device: impl Into<DeviceId>,
+        log_ns: u64,
+        sequence: u32,
+        values: &ros2::ImuValues<'_>,
+    ) -> Result<()> {
+        let channel_id = self.device_channel(device.into(), Kind::Imu)?;
+        ros2::encode_imu_without_orientation(values, &mut self.buf);
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.put(&header, None)
+    }
+
     /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
     pub fn write_mag(
         &mut self,
