@@ -25,8 +25,9 @@ pub struct RecorderOptions {
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
     pub flush_interval_ns: u64,
-    /// zstd level. Default 1: the daemon records hundreds of devices at once and level 1 halves
-    /// the compression time of zstd's default level 3 for a slightly larger file.
+    /// zstd level. Default 1, zstd's fastest standard level: the daemon records hundreds of
+    /// devices at once (against level 3 its CPU per sample fell from 4.4 to 3.3 µs at 200
+    /// devices, BENCHMARKS.md), for a slightly larger file.
     pub compression_level: u32,
 }
 
