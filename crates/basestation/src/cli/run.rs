@@ -377,12 +377,13 @@ pub fn run(args: Args) -> Result<ExitCode> {
     print_live_summary(&out.station);
     if let Some(dir) = &args.csv_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let receivers = out.station.receivers.clone();
-        let receiver_of = |s: u32| receivers.get(&s).copied().unwrap_or(s);
         for ((stream, dev), c) in std::mem::take(&mut out.station.collected) {
             let p = out.streams.get(&stream).map(|s| &s.pipeline);
             if let Some(p) = p {
-                let path = dir.join(format!("stream{}-device{dev}.csv", receiver_of(stream)));
+                let path = dir.join(format!(
+                    "stream{}-device{dev}.csv",
+                    out.station.receiver_of(stream)
+                ));
                 c.builder.finish(p).write_csv(&path)?;
                 println!("wrote {}", path.display());
             }
@@ -393,7 +394,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
             }
             let path = dir.join(format!(
                 "stream{}-device{dev}-trajectory.csv",
-                receiver_of(*stream)
+                out.station.receiver_of(*stream)
             ));
             let mut meta = Recording::new();
             meta.set_meta(

@@ -182,7 +182,7 @@ impl Station {
 
     fn device_id(&self, stream: StreamId, address: u8) -> DeviceId {
         DeviceId {
-            receiver: self.receivers.get(&stream).copied().unwrap_or(0),
+            receiver: self.receiver_of(stream),
             address,
         }
     }
@@ -193,15 +193,6 @@ impl Station {
             Entry::Occupied(e) => Ok(e.into_mut()),
             Entry::Vacant(e) => Ok(e.insert(DeviceLive::new(&self.live_opts, 640.0)?)),
         }
-    }
-
-    fn write_pose(&mut self, dev: DeviceId, ns: u64, seq: u32, p: &ekf::NavState) {
-        self.op(Op::Pose {
-            dev,
-            ns,
-            seq,
-            state: *p,
-        });
     }
 
     /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
@@ -215,7 +206,12 @@ impl Station {
                 self.latency.record(c() - s.host_time_s);
             }
             if keep {
-                self.write_pose(dev, ns, (s.index & 0xFFFF_FFFF) as u32, &p);
+                self.op(Op::Pose {
+                    dev,
+                    ns,
+                    seq: (s.index & 0xFFFF_FFFF) as u32,
+                    state: p,
+                });
             }
         }
         Ok(())
@@ -417,7 +413,12 @@ impl Sink for Station {
             for (p, keep) in rest {
                 if keep {
                     let ns = self.ns(self.link.host_time_s);
-                    self.write_pose(dev, ns, 0, &p);
+                    self.op(Op::Pose {
+                        dev,
+                        ns,
+                        seq: 0,
+                        state: p,
+                    });
                 }
             }
         }

@@ -363,6 +363,11 @@ impl<W: Write + Seek> Recorder<W> {
             what: kind.msg_type().name,
             source,
         })?;
+        self.put_buf(channel_id, log_ns, sequence)
+    }
+
+    /// Writes the message encoded in `self.buf` on `channel_id`.
+    fn put_buf(&mut self, channel_id: u16, log_ns: u64, sequence: u32) -> Result<()> {
         let header = MessageHeader {
             channel_id,
             sequence,
@@ -395,13 +400,7 @@ impl<W: Write + Seek> Recorder<W> {
     ) -> Result<()> {
         let channel_id = self.device_channel(device.into(), Kind::Imu)?;
         ros2::encode_imu_without_orientation(values, &mut self.buf);
-        let header = MessageHeader {
-            channel_id,
-            sequence,
-            log_time: log_ns,
-            publish_time: log_ns,
-        };
-        self.put(&header, None)
+        self.put_buf(channel_id, log_ns, sequence)
     }
 
     /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
