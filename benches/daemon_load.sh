@@ -5,6 +5,8 @@
 #   benches/daemon_load.sh [N ...]        (default: 50 100 200 400 600 800 1000)
 #
 # Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder,
+# SYNC=1 to have all devices send in the same instant (default: their packet phases spread over
+# the 6.25 ms packet period, as independent devices' are; see the generator's docs),
 # DETECTOR=shoe|adaptive (default adaptive, the tracker default), CORE (default 0) is the core
 # the daemon is pinned to (all its threads: readers, processing, recording); the generator runs
 # on the other core. CORE=none runs both unpinned (the daemon may then use both cores).
@@ -35,7 +37,7 @@ else
   PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}"
 printf '%6s %10s %9s %10s %11s %9s %9s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms
 PORT=7790
 for N in "${NS[@]}"; do
@@ -49,7 +51,9 @@ for N in "${NS[@]}"; do
     > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &
   DPID=$!
   sleep 0.5
-  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" \
+  SYNC_ARGS=()
+  [ "${SYNC:-0}" = 1 ] && SYNC_ARGS=(--synchronous)
+  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" "${SYNC_ARGS[@]}" \
     2> "$WORK/gen.txt"
   wait "$DPID"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'

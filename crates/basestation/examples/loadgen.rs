@@ -5,6 +5,12 @@
 //! The firmware model's `walk` is simulated once (clean channel) and its USB frames are
 //! re-addressed for every device, so that generating 1000 devices costs a copy, not 1000
 //! simulations; the sender paces every device's frames by their receiver time stamps.
+//!
+//! Independent devices are not phase-locked: each device's packets are offset by its share of
+//! one packet period (6.25 ms at 640 Hz, 4 samples per packet), so that their arrivals spread
+//! over the period as those of devices switched on at different times do. `--synchronous`
+//! sends every device's packet at the same instant instead (the worst case: one burst of N
+//! packets every 6.25 ms).
 
 use std::io::Write;
 use std::net::TcpStream;
@@ -28,6 +34,9 @@ struct Args {
     /// Seconds of data per device (the walk is 67 s long).
     #[arg(long, default_value_t = 20.0)]
     seconds: f64,
+    /// All devices send in the same instant (no phase spread).
+    #[arg(long)]
+    synchronous: bool,
 }
 
 /// One device's frames: (send time s, encoded USB bytes).
@@ -86,13 +95,17 @@ fn template(seconds: f64) -> Result<Vec<Template>> {
 
 /// The template's frames re-addressed to `address`: (send time, encoded bytes) per frame;
 /// status frames only for the receiver's first device.
-fn device_stream(tpl: &[Template], address: u8, first: bool) -> Result<DeviceFrames> {
+/// One packet period at 640 Hz with 4 samples per packet, s.
+const PACKET_PERIOD_S: f64 = 4.0 / 640.0;
+
+/// Frames of device `address`, to be sent `phase_s` after their template time.
+fn device_stream(tpl: &[Template], address: u8, first: bool, phase_s: f64) -> Result<DeviceFrames> {
     let mut out = Vec::with_capacity(tpl.len());
     let mut radio = [0u8; 96];
     let mut wire = [0u8; 128];
     for f in tpl {
         match &f.radio {
-            None if first => out.push((f.t_s, f.encoded.clone())),
+            None if first => out.push((f.t_s + phase_s, f.encoded.clone())),
             None => {}
             Some((ts, rssi, lqi, bytes)) => {
                 let mut p = RadioFrame::parse(bytes)?.to_packet();
@@ -105,7 +118,7 @@ fn device_stream(tpl: &[Template], address: u8, first: bool) -> Result<DeviceFra
                     frame: RadioFrame::parse(&radio[..n])?,
                 };
                 let m = UsbFrame::Radio(rx).encode(&mut wire)?;
-                out.push((f.t_s, wire[..m].to_vec()));
+                out.push((f.t_s + phase_s, wire[..m].to_vec()));
             }
         }
     }
@@ -158,11 +171,24 @@ fn main() -> Result<()> {
     let mut per_rx: Vec<Vec<DeviceFrames>> = (0..receivers).map(|_| Vec::new()).collect();
     for d in 0..a.devices {
         let (rx, k) = (d % receivers, d / receivers);
-        per_rx[rx].push(device_stream(&tpl, (k + 1) as u8, k == 0)?);
+        let phase = if a.synchronous {
+            0.0
+        } else {
+            PACKET_PERIOD_S * d as f64 / a.devices as f64
+        };
+        per_rx[rx].push(device_stream(&tpl, (k + 1) as u8, k == 0, phase)?);
     }
     eprintln!(
-        "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), sending to {}",
-        a.devices, a.seconds, samples_per_device, a.connect
+        "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), {}, sending to {}",
+        a.devices,
+        a.seconds,
+        samples_per_device,
+        if a.synchronous {
+            "synchronous"
+        } else {
+            "phases spread over a packet period"
+        },
+        a.connect
     );
     let start = Instant::now();
     let handles: Vec<_> = per_rx

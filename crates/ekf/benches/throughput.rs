@@ -2,7 +2,10 @@
 //! and the paper's filter with its gyro-norm detector, on a real PyShoe trial (tests/data)
 //! repeated to 25 × 4,200 = 105,000 samples (8.75 min at 200 Hz); also the default
 //! configuration pushed sample by sample through the online tracker, and with the offline RTS
-//! smoother.
+//! smoother. The `daemon` group is the daemon's tracking load: the same trial relabelled to
+//! 640 Hz, pushed 4 samples (one radio packet) at a time through one tracker, or round-robin
+//! through 1000 trackers (one per device, as the daemon at its load goal), where each
+//! tracker's state has left the cache by its next packet.
 //!
 //! `cargo bench -p ekf --bench throughput -- --warm-up-time 1 --measurement-time 3`
 
@@ -85,5 +88,65 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The trial as if sampled at 640 Hz (times scaled), one `rounds`-long stretch per device.
+fn at_640hz(imu: &[ImuSample], n: usize) -> Vec<ImuSample> {
+    let t0 = imu[0].t;
+    imu.iter()
+        .take(n)
+        .map(|s| ImuSample {
+            t: (s.t - t0) * 200.0 / 640.0,
+            ..*s
+        })
+        .collect()
+}
+
+fn bench_daemon(c: &mut Criterion) {
+    let imu = at_640hz(&load(), usize::MAX);
+    let cfg = TrackConfig::default();
+    let mut g = c.benchmark_group("daemon");
+    g.sample_size(10);
+    for devices in [1usize, 1000] {
+        // Warm trackers (past their alignment and look-ahead), then one second of 640 Hz for
+        // every device, packet by packet, devices interleaved.
+        let mut trk: Vec<_> = (0..devices)
+            .map(|_| OnlineTracker::new(&cfg, 640.0).unwrap())
+            .collect();
+        for t in &mut trk {
+            for s in &imu[..640] {
+                t.push_sample(s).unwrap();
+            }
+        }
+        let mut next = 640;
+        g.throughput(Throughput::Elements((devices * 640) as u64));
+        g.bench_function(format!("online_640hz_{devices}_devices"), |b| {
+            b.iter(|| {
+                let mut stance = 0usize;
+                for _ in 0..160 {
+                    if next + 4 > imu.len() {
+                        // Start over with a time step back in place: re-create, re-warm.
+                        for t in trk.iter_mut() {
+                            *t = OnlineTracker::new(&cfg, 640.0).unwrap();
+                            for s in &imu[..640] {
+                                t.push_sample(s).unwrap();
+                            }
+                        }
+                        next = 640;
+                    }
+                    for t in trk.iter_mut() {
+                        for s in &imu[next..next + 4] {
+                            if let Some(st) = t.push_sample(black_box(s)).unwrap() {
+                                stance += usize::from(st.stance);
+                            }
+                        }
+                    }
+                    next += 4;
+                }
+                stance
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_daemon);
 criterion_main!(benches);

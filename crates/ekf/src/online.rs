@@ -10,8 +10,8 @@
 //! the default adaptive detector delays by 407 samples (0.64 s), fixed-window SHOE by 63
 //! (the 0.1 s alignment window dominates), the gyro-norm detector by 63.
 //!
-//! Memory is allocated once in [`OnlineTracker::new`] (a ring of ≈ 2 × (latency + window)
-//! samples and the detector's windows); [`OnlineTracker::push`] does not allocate.
+//! Memory is allocated once in [`OnlineTracker::new`] (a ring of the next power of two ≥ latency +
+//! window samples, ≈ 45 KiB at 640 Hz, and the detector's windows); [`OnlineTracker::push`] does not allocate.
 
 use std::collections::VecDeque;
 
@@ -40,7 +40,7 @@ enum Rule {
     Fixed(f64),
     /// SHOE statistic below the adaptive threshold; `half` = span half width (samples).
     Adaptive {
-        cfg: adaptive::AdaptiveConfig,
+        bounds: adaptive::LogBounds,
         half: usize,
     },
 }
@@ -52,7 +52,8 @@ struct DetectorState {
     stat: Stat,
     /// Statistic window (samples).
     w: usize,
-    /// Ring of (statistic, log statistic) for sample indices `n_t - ring.len() .. n_t`.
+    /// Ring of (statistic, log statistic) for sample indices `n_t - ring.len() .. n_t`; its
+    /// length is a power of two so that indexing is a mask, not a division.
     ring: Vec<(f64, f64)>,
     /// Statistic computed for samples `0..n_t`.
     n_t: usize,
@@ -68,9 +69,8 @@ pub struct OnlineTracker {
     rate_hz: f64,
     n_align: usize,
     latency: usize,
-    cap: usize,
-    /// Every sample i is stored at `i % cap` and `i % cap + cap`, so that any run of up to
-    /// `cap` consecutive samples is one contiguous slice (the batch statistics take slices).
+    /// Sample i is stored at `i & mask` (the ring's length is a power of two).
+    mask: usize,
     buf: Vec<ImuSample>,
     n_in: usize,
     n_out: usize,
@@ -129,7 +129,7 @@ impl OnlineTracker {
                 let (ia, ig) = stats::shoe_inverse_weights(&a.weights);
                 (
                     Rule::Adaptive {
-                        cfg: *a,
+                        bounds: adaptive::LogBounds::of(a),
                         half: adaptive::span_half(rate_hz, a),
                     },
                     Stat::Shoe { ia, ig },
@@ -149,16 +149,17 @@ impl OnlineTracker {
             _ => (half + w - w / 2 - 1).max(w - 1),
         };
         let latency = look.max(n_align - 1);
-        let cap = latency + w + 2;
-        let ring_len = 2 * half + 4;
+        // The ring must hold the alignment window and the delayed sample's look-ahead.
+        let cap = (latency + w + 2).max(n_align).next_power_of_two();
+        let ring_len = (2 * half + 4).next_power_of_two();
         let zero = ImuSample::new(0.0, Vector3::zeros(), Vector3::zeros());
         Ok(Self {
             cfg: cfg.clone(),
             rate_hz,
             n_align,
             latency,
-            cap,
-            buf: vec![zero; 2 * cap],
+            mask: cap - 1,
+            buf: vec![zero; cap],
             n_in: 0,
             n_out: 0,
             duplicates: 0,
@@ -257,9 +258,8 @@ impl OnlineTracker {
             return Err(e.clone());
         }
         self.check(s)?;
-        let i = self.n_in % self.cap;
+        let i = self.n_in & self.mask;
         self.buf[i] = *s;
-        self.buf[i + self.cap] = *s;
         self.n_in += 1;
         if self.runner.is_none() && self.n_in >= self.n_align {
             self.init()?;
@@ -331,7 +331,8 @@ impl OnlineTracker {
 
     fn init(&mut self) -> Result<(), Error> {
         let n = self.n_align.min(self.n_in);
-        let prep = track::prepare_from_head(self.window(0, n), self.rate_hz, &self.cfg, 0);
+        // The head has not wrapped: init runs once n_align ≤ ring length samples are in.
+        let prep = track::prepare_from_head(&self.buf[..n], self.rate_hz, &self.cfg, 0);
         match prep {
             Ok(p) => {
                 self.gravity = p.gravity;
@@ -346,13 +347,18 @@ impl OnlineTracker {
     }
 
     fn sample(&self, i: usize) -> ImuSample {
-        self.buf[i % self.cap]
+        self.buf[i & self.mask]
     }
 
-    fn window(&self, start: usize, len: usize) -> &[ImuSample] {
-        debug_assert!(start + self.cap >= self.n_in && start + len <= self.n_in);
-        let s = start % self.cap;
-        &self.buf[s..s + len]
+    /// Samples `start .. start + len`, in one or two slices.
+    fn window(&self, start: usize, len: usize) -> stats::Win<'_> {
+        debug_assert!(start + self.buf.len() >= self.n_in && start + len <= self.n_in);
+        let s = start & self.mask;
+        let first = len.min(self.buf.len() - s);
+        stats::Win {
+            a: &self.buf[s..s + first],
+            b: &self.buf[..len - first],
+        }
     }
 
     /// Runs the filter over the next sample; `n_final` = total sample count once known.
@@ -383,7 +389,7 @@ impl OnlineTracker {
                 self.ensure_stat(k, n_final);
                 self.stat_at(k).0 < th
             }
-            Rule::Adaptive { cfg, half } => {
+            Rule::Adaptive { bounds, half } => {
                 let j_hi = match n_final {
                     Some(n) => (k + half).min(n - 1),
                     None => k + half,
@@ -422,14 +428,14 @@ impl OnlineTracker {
                 let (Some(&l), Some(&h)) = (self.det.lo.front(), self.det.hi.front()) else {
                     return false;
                 };
-                let th = adaptive::threshold_between(self.stat_at(l).1, self.stat_at(h).1, &cfg);
+                let th = adaptive::threshold_between(self.stat_at(l).1, self.stat_at(h).1, &bounds);
                 self.stat_at(k).0 < th
             }
         }
     }
 
     fn stat_at(&self, j: usize) -> (f64, f64) {
-        self.det.ring[j % self.det.ring.len()]
+        self.det.ring[j & (self.det.ring.len() - 1)]
     }
 
     /// Computes the detector statistic for samples up to `j_hi`, with the batch driver's
@@ -450,8 +456,8 @@ impl OnlineTracker {
                 Stat::Are => stats::are_window(win),
                 Stat::Mv => stats::mv_window(win),
             };
-            let len = self.det.ring.len();
-            self.det.ring[j % len] = (v, adaptive::log_stat(v));
+            let mask = self.det.ring.len() - 1;
+            self.det.ring[j & mask] = (v, adaptive::log_stat(v));
             self.det.n_t += 1;
         }
     }

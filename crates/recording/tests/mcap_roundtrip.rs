@@ -202,10 +202,10 @@ fn a_killed_writer_loses_at_most_the_last_second() {
     let (path, frames) = killed_recording(dir.path(), 12, 5);
     let out = dir.path().join("fixed.mcap");
     let rep = mcap::recover(&path, &out, &RecorderOptions::default()).unwrap();
-    assert!(
-        rep.lossy(),
-        "the open chunk was lost, so recover must say so"
-    );
+    // The open chunk lived only in the writer's memory: the file ends at a record boundary
+    // after the last flush, so recover drops nothing (and the loss is bounded below).
+    assert!(!rep.lossy(), "{:?}", rep.scan.issues);
+    assert!(!rep.scan.footer, "an unfinished recording has no footer");
     let back = mcap::read_raw(&out).unwrap();
     assert!(back.scan.issues.is_empty(), "{:?}", back.scan.issues);
     let last = frames.last().unwrap().0;
@@ -322,8 +322,12 @@ fn a_corrupted_chunk_is_reported_and_the_rest_is_recovered() {
     write_all(&mut rec, &frames);
     rec.finish().unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
-    // Flip bytes in the middle of the file: inside some chunk's compressed data.
-    let mid = bytes.len() / 2;
+    // Flip bytes inside the compressed data of the middle chunk.
+    let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+    let chunks = &summary.chunk_indexes;
+    assert!(chunks.len() > 4, "{} chunks", chunks.len());
+    let c = &chunks[chunks.len() / 2];
+    let mid = (c.chunk_start_offset + c.chunk_length - c.compressed_size / 2) as usize;
     for b in &mut bytes[mid..mid + 16] {
         *b ^= 0xA5;
     }

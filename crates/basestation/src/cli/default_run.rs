@@ -110,6 +110,7 @@ pub fn run() -> Result<ExitCode> {
         ),
         track: Some(ekf::track::TrackConfig::default()),
         pose_every: 10,
+        keep_trajectory: true,
     };
     let (feed, rx) = Feed::new(4096, super::run::stop_flag());
     let station = Station::new(

@@ -172,6 +172,7 @@ pub fn live_options(args: &Args) -> Result<(LiveOptions, Option<String>)> {
             calibration,
             track,
             pose_every: args.pose_every,
+            keep_trajectory: args.csv_dir.is_some(),
         },
         text,
     ))
@@ -302,12 +303,8 @@ pub fn print_live_summary(st: &Station) {
             }
         }
         if let Some(t) = &live.tracker {
-            let path: f64 = live
-                .trajectory
-                .windows(2)
-                .map(|w| (w[1].pos - w[0].pos).xy().norm())
-                .sum();
-            let end = live.trajectory.last().map(|p| p.pos);
+            let path = live.path_xy_m;
+            let end = live.last_pose.map(|p| p.pos);
             if !line.is_empty() {
                 line += "; ";
             }

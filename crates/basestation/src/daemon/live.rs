@@ -18,6 +18,11 @@ pub struct LiveOptions {
     /// Record every k-th pose on `/imu/<addr>/pose` (1 = every sample). The full-rate
     /// trajectory can always be recomputed from the raw channel with `track`.
     pub pose_every: u32,
+    /// Keep every `pose_every`-th pose in memory (for a trajectory CSV at the end). Off, only
+    /// the path length and the last pose are kept: with a thousand devices the kept
+    /// trajectories grew in step, and their simultaneous reallocations stalled the
+    /// processing thread for tens of milliseconds.
+    pub keep_trajectory: bool,
 }
 
 /// Trajectory points kept per device for the end-of-run summary and CSV (at the pose
@@ -77,8 +82,13 @@ pub struct DeviceLive {
     pub tracker: Option<OnlineTracker>,
     /// Poses produced.
     pub poses: u64,
-    /// Every `pose_every`-th pose, for the summary and CSV (at most [`MAX_KEPT_POSES`]).
+    /// Every `pose_every`-th pose, for the CSV (at most [`MAX_KEPT_POSES`]), if kept.
     pub trajectory: Vec<PoseOut>,
+    /// Horizontal path length over the `pose_every`-th poses, m.
+    pub path_xy_m: f64,
+    /// The last `pose_every`-th pose.
+    pub last_pose: Option<PoseOut>,
+    keep_trajectory: bool,
     /// Samples the tracker refused (non-finite, time going back), with the last reason.
     pub tracker_rejected: u64,
     /// The last reason the tracker refused a sample.
@@ -102,6 +112,9 @@ impl DeviceLive {
             tracker,
             poses: 0,
             trajectory: Vec::new(),
+            path_xy_m: 0.0,
+            last_pose: None,
+            keep_trajectory: opts.keep_trajectory,
             tracker_rejected: 0,
             last_rejection: None,
             last_mag: None,
@@ -123,6 +136,8 @@ impl DeviceLive {
             self.tracker = Some(OnlineTracker::new(cfg, rate_hz)?);
             self.poses = 0;
             self.trajectory.clear();
+            self.path_xy_m = 0.0;
+            self.last_pose = None;
         }
         Ok(started.then(|| {
             format!(
@@ -167,8 +182,14 @@ impl DeviceLive {
     fn take_pose(&mut self, p: PoseOut) -> (PoseOut, bool) {
         let keep = self.poses.is_multiple_of(self.pose_every);
         self.poses += 1;
-        if keep && self.trajectory.len() < MAX_KEPT_POSES {
-            self.trajectory.push(p);
+        if keep {
+            if let Some(last) = &self.last_pose {
+                self.path_xy_m += (p.pos - last.pos).xy().norm();
+            }
+            self.last_pose = Some(p);
+            if self.keep_trajectory && self.trajectory.len() < MAX_KEPT_POSES {
+                self.trajectory.push(p);
+            }
         }
         (p, keep)
     }

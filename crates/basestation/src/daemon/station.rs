@@ -217,6 +217,33 @@ impl Station {
         Ok(())
     }
 
+    /// Hands the recording batch over (when full, or now if `force`); a recording that failed
+    /// is reported once and the live pipeline goes on without it.
+    fn hand_over(&mut self, force: bool) {
+        if let Some(msg) = self.writer.as_mut().and_then(|w| w.hand_over(force)) {
+            let msg = format!("ERROR: recording stopped: {msg} (the live pipeline goes on)");
+            eprintln!("basestation: {msg}");
+            self.notices.push(msg);
+        }
+    }
+
+    /// The timer's ops: link statistics once a second, the recorder's flush timer.
+    fn tick_ops(&mut self, host_time_s: f64) {
+        let ns = self.ns(host_time_s);
+        if self.writer.is_some() {
+            if host_time_s - self.last_stats_s >= 1.0 {
+                self.last_stats_s = host_time_s;
+                self.link.host_time_s = host_time_s;
+                self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
+                self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
+                self.link.recording_dropped = self.recording_dropped();
+                let stats = Box::new(self.link.clone());
+                self.op(Op::Stats { ns, stats });
+            }
+            self.op(Op::Tick(ns));
+        }
+    }
+
     fn ns(&self, host_time_s: f64) -> u64 {
         self.epoch_ns + (host_time_s.max(0.0) * 1e9) as u64
     }
@@ -373,29 +400,13 @@ impl Sink for Station {
     }
 
     fn end_of_input(&mut self) -> Result<()> {
-        if let Some(msg) = self.writer.as_mut().and_then(Writer::hand_over) {
-            // The recording is over; decoding, live tracking and collection go on.
-            let msg = format!("ERROR: recording stopped: {msg} (the live pipeline goes on)");
-            eprintln!("basestation: {msg}");
-            self.notices.push(msg);
-        }
+        self.hand_over(false);
         Ok(())
     }
 
     fn tick(&mut self, host_time_s: f64) -> Result<()> {
-        let ns = self.ns(host_time_s);
-        if self.writer.is_some() {
-            if host_time_s - self.last_stats_s >= 1.0 {
-                self.last_stats_s = host_time_s;
-                self.link.host_time_s = host_time_s;
-                self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
-                self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
-                self.link.recording_dropped = self.recording_dropped();
-                let stats = Box::new(self.link.clone());
-                self.op(Op::Stats { ns, stats });
-            }
-            self.op(Op::Tick(ns));
-        }
+        self.tick_ops(host_time_s);
+        self.hand_over(true);
         Ok(())
     }
 

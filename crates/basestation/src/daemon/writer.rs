@@ -112,9 +112,14 @@ pub struct Writer {
     pub failed: Option<String>,
 }
 
-/// Batches queued between the processing and the recording thread. One batch is what one read
-/// of one source produced, so this bounds the hold-up to a few MB whatever the load.
-const QUEUE_BATCHES: usize = 256;
+/// Batches queued between the processing and the recording thread: at most about
+/// `QUEUE_BATCHES × HAND_OVER_OPS` ops (≈ 120 B each), 0.4 s of a thousand devices, ≈ 30 MB.
+const QUEUE_BATCHES: usize = 64;
+
+/// Ops collected before a batch is handed over (the engine's 0.1 s tick hands over whatever
+/// there is). Handing over every read woke the recording thread thousands of times a second;
+/// on one core each wake-up is a context switch that delays the processing thread.
+pub const HAND_OVER_OPS: usize = 4096;
 
 impl Writer {
     /// Creates the recording at `path` (errors here stop the start) and starts its thread.
@@ -138,7 +143,7 @@ impl Writer {
         Ok(Self {
             tx: Some(tx),
             thread: Some(thread),
-            batch: Vec::with_capacity(1024),
+            batch: Vec::with_capacity(HAND_OVER_OPS + 1024),
             wait_when_full,
             dropped: 0,
             failed: None,
@@ -157,14 +162,14 @@ impl Writer {
         }
     }
 
-    /// Hands the batch to the recording thread. Returns the error message the first time the
-    /// thread is found to have stopped.
-    pub fn hand_over(&mut self) -> Option<String> {
-        if self.batch.is_empty() {
+    /// Hands the batch to the recording thread once it holds [`HAND_OVER_OPS`] ops, or now if
+    /// `force`. Returns the error message the first time the thread is found to have stopped.
+    pub fn hand_over(&mut self, force: bool) -> Option<String> {
+        if self.batch.is_empty() || (!force && self.batch.len() < HAND_OVER_OPS) {
             return None;
         }
         let tx = self.tx.as_ref()?;
-        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(1024));
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(HAND_OVER_OPS + 1024));
         let n = batch.len() as u64;
         let res = if self.wait_when_full {
             tx.send(batch).map_err(|_| ())
@@ -208,7 +213,7 @@ impl Writer {
 
     /// Sends what is left, closes the queue and waits for the file to be finished.
     pub fn finish(&mut self) -> Result<RecorderStats> {
-        if let Some(msg) = self.hand_over() {
+        if let Some(msg) = self.hand_over(true) {
             return Err(anyhow!(msg));
         }
         self.tx = None;
@@ -313,7 +318,30 @@ fn write(rec: &mut Recorder, op: Op) -> Result<()> {
     Ok(())
 }
 
+/// Gives the recording thread the idle scheduling class: on a core it shares with the
+/// processing thread it then runs only while that thread waits for input, never delaying a
+/// pose. With equal priorities, one core at 600 devices: p99 latency 41 ms; the recorder at
+/// nice 19: 6.5 ms; SCHED_IDLE: 2.6 ms (BENCHMARKS.md). It still gets every idle cycle, and a
+/// queue that fills is counted (live) or waited for (replay), never lost silently.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    {
+        use thread_priority::{
+            NormalThreadSchedulePolicy, ThreadPriority, ThreadSchedulePolicy,
+            set_thread_priority_and_policy, thread_native_id,
+        };
+        // Lowering one's own priority needs no privilege; where it fails anyway, the thread
+        // simply keeps the normal class.
+        let _ = set_thread_priority_and_policy(
+            thread_native_id(),
+            ThreadPriority::Min,
+            ThreadSchedulePolicy::Normal(NormalThreadSchedulePolicy::Idle),
+        );
+    }
+}
+
 fn record(mut rec: Recorder, rx: Receiver<Vec<Op>>) -> Result<RecorderStats> {
+    lower_priority();
     for batch in rx {
         for op in batch {
             write(&mut rec, op)?;

@@ -105,9 +105,10 @@ pub fn adaptive_threshold(shoe: &[f64], rate_hz: f64, cfg: &AdaptiveConfig) -> V
     let half = span_half(rate_hz, cfg);
     let lo = sliding_extreme(&log, half, true);
     let hi = sliding_extreme(&log, half, false);
+    let bounds = LogBounds::of(cfg);
     lo.iter()
         .zip(&hi)
-        .map(|(&l, &h)| threshold_between(l, h, cfg))
+        .map(|(&l, &h)| threshold_between(l, h, &bounds))
         .collect()
 }
 
@@ -122,10 +123,29 @@ pub(crate) fn log_stat(t: f64) -> f64 {
     t.max(1.0).ln()
 }
 
+/// The adaptive configuration in the log domain, computed once (the online tracker needs it
+/// per sample).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LogBounds {
+    fraction: f64,
+    ln_floor: f64,
+    ln_ceiling: f64,
+}
+
+impl LogBounds {
+    pub(crate) fn of(cfg: &AdaptiveConfig) -> Self {
+        Self {
+            fraction: cfg.fraction,
+            ln_floor: cfg.floor.ln(),
+            ln_ceiling: cfg.ceiling.ln(),
+        }
+    }
+}
+
 /// Threshold (SHOE scale) from the log-quietest `l` and log-busiest `h` values in the span.
-pub(crate) fn threshold_between(l: f64, h: f64, cfg: &AdaptiveConfig) -> f64 {
-    (l + cfg.fraction * (h - l))
-        .clamp(cfg.floor.ln(), cfg.ceiling.ln())
+pub(crate) fn threshold_between(l: f64, h: f64, b: &LogBounds) -> f64 {
+    (l + b.fraction * (h - l))
+        .clamp(b.ln_floor, b.ln_ceiling)
         .exp()
 }
 

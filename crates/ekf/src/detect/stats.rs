@@ -10,14 +10,39 @@ pub(crate) fn window_start(k: usize, w: usize, n: usize) -> usize {
     k.saturating_sub(half).min(n.saturating_sub(w))
 }
 
+/// A window of consecutive samples: `a` then `b` (the online tracker's ring splits a window
+/// where it wraps; the batch detectors pass one slice). The statistics fold over `a` and then
+/// `b` in order, so a split window gives the same bits as the same samples in one slice.
+#[derive(Clone, Copy)]
+pub(crate) struct Win<'a> {
+    pub(crate) a: &'a [ImuSample],
+    pub(crate) b: &'a [ImuSample],
+}
+
+impl<'a> Win<'a> {
+    /// A window in one slice.
+    pub(crate) fn of(s: &'a [ImuSample]) -> Self {
+        Self { a: s, b: &[] }
+    }
+
+    fn len(&self) -> usize {
+        self.a.len() + self.b.len()
+    }
+
+    fn fold<T>(&self, init: T, mut f: impl FnMut(T, &ImuSample) -> T) -> T {
+        let x = self.a.iter().fold(init, &mut f);
+        self.b.iter().fold(x, f)
+    }
+}
+
 /// Applies `f` to the window (a slice of at most `w` samples) around every sample.
-fn windowed(samples: &[ImuSample], w: usize, f: impl Fn(&[ImuSample]) -> f64) -> Vec<f64> {
+fn windowed(samples: &[ImuSample], w: usize, f: impl Fn(Win<'_>) -> f64) -> Vec<f64> {
     let n = samples.len();
     let w = w.min(n).max(1);
     (0..n)
         .map(|k| {
             let s = window_start(k, w, n);
-            f(&samples[s..s + w])
+            f(Win::of(&samples[s..s + w]))
         })
         .collect()
 }
@@ -44,15 +69,27 @@ pub(crate) fn shoe_inverse_weights(weights: &ShoeWeights) -> (f64, f64) {
 
 /// SHOE statistic of one window (`ia` = 1/σ_a², `ig` = 1/σ_ω²). Shared by the batch and the
 /// online detectors so that both give bit-identical values.
-pub(crate) fn shoe_window(win: &[ImuSample], gravity: f64, ia: f64, ig: f64) -> f64 {
-    let mean: Vector3<f64> = win.iter().map(|s| s.acc).sum::<Vector3<f64>>() / win.len() as f64;
+///
+/// One pass: with ā = Σa/W and g_dir = g·ā/‖ā‖, Σ‖a − g_dir‖² = (Σ‖a‖² − W‖ā‖²) + W(‖ā‖ − g)².
+/// The scatter term cancels to ~1e-12 m²/s⁴ absolute against the ~1e-3 of sensor noise at
+/// rest, far below any threshold's resolution; the live daemon runs this per sample per device.
+pub(crate) fn shoe_window(win: Win<'_>, gravity: f64, ia: f64, ig: f64) -> f64 {
+    let w = win.len() as f64;
+    let (sa, sa2, sg2) = win.fold((Vector3::zeros(), 0.0, 0.0), |(sa, sa2, sg2), s| {
+        (
+            sa + s.acc,
+            sa2 + s.acc.norm_squared(),
+            sg2 + s.gyro.norm_squared(),
+        )
+    });
+    let mean: Vector3<f64> = sa / w;
     let n = mean.norm();
-    let g_dir = if n > 0.0 { mean * (gravity / n) } else { mean };
-    let sum: f64 = win
-        .iter()
-        .map(|s| (s.acc - g_dir).norm_squared() * ia + s.gyro.norm_squared() * ig)
-        .sum();
-    sum / win.len() as f64
+    let acc = if n > 0.0 {
+        (sa2 - w * n * n).max(0.0) + w * (n - gravity) * (n - gravity)
+    } else {
+        sa2
+    };
+    (acc * ia + sg2 * ig) / w
 }
 
 /// Angular-rate energy: window mean of ‖ω‖² (rad²/s²).
@@ -61,8 +98,8 @@ pub fn are_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
 }
 
 /// ARE statistic of one window (rad²/s²).
-pub(crate) fn are_window(win: &[ImuSample]) -> f64 {
-    win.iter().map(|s| s.gyro.norm_squared()).sum::<f64>() / win.len() as f64
+pub(crate) fn are_window(win: Win<'_>) -> f64 {
+    win.fold(0.0, |acc, s| acc + s.gyro.norm_squared()) / win.len() as f64
 }
 
 /// Acceleration moving variance: window mean of ‖a − ā‖² (m²/s⁴).
@@ -71,12 +108,9 @@ pub fn mv_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
 }
 
 /// MV statistic of one window (m²/s⁴).
-pub(crate) fn mv_window(win: &[ImuSample]) -> f64 {
-    let mean: Vector3<f64> = win.iter().map(|s| s.acc).sum::<Vector3<f64>>() / win.len() as f64;
-    win.iter()
-        .map(|s| (s.acc - mean).norm_squared())
-        .sum::<f64>()
-        / win.len() as f64
+pub(crate) fn mv_window(win: Win<'_>) -> f64 {
+    let mean: Vector3<f64> = win.fold(Vector3::zeros(), |acc, s| acc + s.acc) / win.len() as f64;
+    win.fold(0.0, |acc, s| acc + (s.acc - mean).norm_squared()) / win.len() as f64
 }
 
 /// Per-sample angular-rate norm ‖ω‖ (rad/s), the paper's stance statistic.

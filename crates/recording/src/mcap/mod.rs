@@ -6,14 +6,17 @@
 //! protocol's meaning (the raw channel is opaque bytes; decoding is `pipeline`'s job), sensors,
 //! calibration maths.
 //!
-//! Files are written with the `mcap` crate (chunked, zstd) and read back with its sans-IO linear
-//! reader, one chunk at a time behind our own record scanner so that a truncated tail, a corrupt
+//! Files are written by our own chunk writer (`sink`: chunked, zstd, indexed; the `mcap` crate's
+//! writer cost about 1 µs per message, see BENCHMARKS.md) in the `mcap` crate's record layouts,
+//! `recover` rewrites with the `mcap` crate's writer, and everything is read back with its
+//! sans-IO linear reader, one chunk at a time behind our own record scanner so that a truncated tail, a corrupt
 //! chunk or garbage between chunks loses only the data it covers.
 
 mod inspect;
 mod read;
 pub mod ros2;
 mod scan;
+mod sink;
 mod writer;
 
 use std::path::PathBuf;
@@ -103,7 +106,7 @@ impl std::fmt::Display for DeviceId {
 }
 
 /// Largest record (or decompressed chunk) the reader accepts, bytes. Bounds memory on hostile
-/// input; our writer's chunks are [`RecorderOptions::default`]'s 128 KiB.
+/// input; our writer's chunks are [`RecorderOptions::default`]'s 1 MiB.
 pub const RECORD_LIMIT: u64 = 128 << 20;
 
 /// What went wrong with an MCAP recording.

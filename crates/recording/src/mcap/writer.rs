@@ -3,15 +3,15 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions, Writer};
+use mcap::records::Metadata;
 use serde::Serialize;
 
 use super::ros2::{self, MsgType};
+use super::sink::McapSink;
 use super::{
     DeviceId, Error, META_CALIBRATION, META_DEVICE_PREFIX, META_SESSION, RAW_ENCODING, Result,
     TOPIC_LINK_STATS, device_topic, raw_topic,
@@ -21,6 +21,8 @@ use super::{
 #[derive(Debug, Clone)]
 pub struct RecorderOptions {
     /// Target uncompressed chunk size, bytes. A chunk is closed when it reaches this size.
+    /// Default 1 MiB: a thousand devices fill it in about 5 ms, and each channel's message
+    /// index (one record per channel and chunk) then covers several messages.
     pub chunk_size: u64,
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
@@ -34,7 +36,7 @@ pub struct RecorderOptions {
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
-            chunk_size: 128 * 1024,
+            chunk_size: 1 << 20,
             flush_interval_ns: 1_000_000_000,
             compression_level: 1,
         }
@@ -149,9 +151,9 @@ pub struct RecorderStats {
 ///
 /// Log times are host receive times in ns since the Unix epoch. Call [`Recorder::finish`] at the
 /// end; dropping an unfinished recorder finishes it as a fallback and prints any error to stderr.
-pub struct Recorder<W: Write + Seek = BufWriter<File>> {
+pub struct Recorder<W: Write = BufWriter<File>> {
     path: PathBuf,
-    writer: Option<Writer<W>>,
+    writer: Option<McapSink<W>>,
     opts: RecorderOptions,
     /// Raw channel id and sequence counter per receiver.
     raw_channels: BTreeMap<u32, (u16, u32)>,
@@ -175,27 +177,24 @@ impl Recorder<BufWriter<File>> {
     }
 }
 
-impl<W: Write + Seek> Recorder<W> {
+impl<W: Write> Recorder<W> {
     /// A recorder on any seekable sink; `name` is used in error messages.
     pub fn new(sink: W, name: &Path, session: &SessionInfo, opts: RecorderOptions) -> Result<Self> {
         let path = name.to_path_buf();
-        let wrap = |source| Error::Write {
+        let wrap = |e| Error::Write {
             path: path.clone(),
-            source,
+            source: mcap::McapError::Io(e),
         };
-        let mut writer = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .compression_level(opts.compression_level)
-            // Chunks are small: a compression thread pool would cost more than it saves.
-            .compression_threads(0)
-            .chunk_size(Some(opts.chunk_size))
-            .library(format!(
-                "microimu-recording/{} ({})",
-                env!("CARGO_PKG_VERSION"),
-                mcap::LIBRARY_IDENTIFIER
-            ))
-            .create(sink)
-            .map_err(wrap)?;
+        let library = format!(
+            "microimu-recording/{} (own chunk writer; read with {})",
+            env!("CARGO_PKG_VERSION"),
+            mcap::LIBRARY_IDENTIFIER
+        );
+        let chunk = usize::try_from(opts.chunk_size)
+            .unwrap_or(usize::MAX)
+            .max(1);
+        let level = i32::try_from(opts.compression_level).unwrap_or(i32::MAX);
+        let mut writer = McapSink::new(sink, &library, chunk, level).map_err(wrap)?;
         writer
             .write_metadata(&Metadata {
                 name: META_SESSION.into(),
@@ -243,14 +242,14 @@ impl<W: Write + Seek> Recorder<W> {
         Ok((id, 0))
     }
 
-    fn err(&self, source: mcap::McapError) -> Error {
+    fn err(&self, source: std::io::Error) -> Error {
         Error::Write {
             path: self.path.clone(),
-            source,
+            source: mcap::McapError::Io(source),
         }
     }
 
-    fn writer(&mut self) -> Result<&mut Writer<W>> {
+    fn writer(&mut self) -> Result<&mut McapSink<W>> {
         match self.writer.as_mut() {
             Some(w) => Ok(w),
             None => Err(Error::Finished {
@@ -268,20 +267,20 @@ impl<W: Write + Seek> Recorder<W> {
     /// Records bytes read from receiver `receiver` (see [`raw_topic`](super::raw_topic)).
     pub fn write_raw_from(&mut self, receiver: u32, log_ns: u64, bytes: &[u8]) -> Result<()> {
         let (channel_id, sequence) = self.raw_channel(receiver)?;
-        let header = MessageHeader {
-            channel_id,
-            sequence,
-            log_time: log_ns,
-            publish_time: log_ns,
-        };
         self.raw_channels
             .insert(receiver, (channel_id, sequence.wrapping_add(1)));
         self.stats.raw_bytes += bytes.len() as u64;
-        self.put(&header, Some(bytes))
+        self.put(channel_id, sequence, log_ns, Some(bytes))
     }
 
     /// Writes one message from `self.buf` (or `data`) and applies the flush timer.
-    fn put(&mut self, header: &MessageHeader, data: Option<&[u8]>) -> Result<()> {
+    fn put(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_ns: u64,
+        data: Option<&[u8]>,
+    ) -> Result<()> {
         let w = match self.writer.as_mut() {
             Some(w) => w,
             None => {
@@ -290,10 +289,16 @@ impl<W: Write + Seek> Recorder<W> {
                 });
             }
         };
-        let res = w.write_to_known_channel(header, data.unwrap_or(&self.buf));
+        let res = w.write_message(
+            channel_id,
+            sequence,
+            log_ns,
+            log_ns,
+            data.unwrap_or(&self.buf),
+        );
         res.map_err(|e| self.err(e))?;
         self.stats.messages += 1;
-        self.maybe_flush(header.log_time)?;
+        self.maybe_flush(log_ns)?;
         Ok(())
     }
 
@@ -368,13 +373,7 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Writes the message encoded in `self.buf` on `channel_id`.
     fn put_buf(&mut self, channel_id: u16, log_ns: u64, sequence: u32) -> Result<()> {
-        let header = MessageHeader {
-            channel_id,
-            sequence,
-            log_time: log_ns,
-            publish_time: log_ns,
-        };
-        self.put(&header, None)
+        self.put(channel_id, sequence, log_ns, None)
     }
 
     /// Records an IMU sample of device `address` on `/imu/<addr>/imu`. `sequence` is the radio
@@ -460,14 +459,9 @@ impl<W: Write + Seek> Recorder<W> {
             what: "link statistics",
             source,
         })?;
-        let header = MessageHeader {
-            channel_id,
-            sequence: self.stats_sequence,
-            log_time: log_ns,
-            publish_time: log_ns,
-        };
+        let sequence = self.stats_sequence;
         self.stats_sequence = self.stats_sequence.wrapping_add(1);
-        self.put(&header, None)
+        self.put(channel_id, sequence, log_ns, None)
     }
 
     /// Writes a metadata record (closes the open chunk, like every metadata write).
@@ -509,13 +503,12 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes the summary and footer and flushes: the file is complete and indexed. Returns the
     /// sink (e.g. to `sync_all` the file).
     pub fn finish(mut self) -> Result<(W, RecorderStats)> {
-        let Some(mut w) = self.writer.take() else {
+        let Some(w) = self.writer.take() else {
             return Err(Error::Finished {
                 path: self.path.clone(),
             });
         };
-        w.finish().map_err(|e| self.err(e))?;
-        let mut sink = w.into_inner();
+        let mut sink = w.finish().map_err(|e| self.err(e))?;
         sink.flush().map_err(|source| Error::Io {
             path: self.path.clone(),
             source,
@@ -524,12 +517,11 @@ impl<W: Write + Seek> Recorder<W> {
     }
 }
 
-impl<W: Write + Seek> Drop for Recorder<W> {
+impl<W: Write> Drop for Recorder<W> {
     fn drop(&mut self) {
-        if let Some(mut w) = self.writer.take() {
+        if let Some(w) = self.writer.take() {
             match w.finish() {
-                Ok(_) => {
-                    let mut sink = w.into_inner();
+                Ok(mut sink) => {
                     if let Err(e) = sink.flush() {
                         eprintln!(
                             "warning: {}: flushing MCAP failed: {e}",
