@@ -11,8 +11,9 @@
 # the daemon is pinned to (all its threads: readers, processing, recording); the generator runs
 # on the other core. CORE=none runs both unpinned (the daemon may then use both cores).
 #
-# For each N it reports: whether every sample arrived (zero loss inside the daemon: no bytes
-# dropped at the queue, no sample missing on any device), the daemon's CPU use (user + sys over
+# For each N it reports: whether every sample arrived and was recorded (zero loss inside the
+# daemon: no bytes dropped at the input queue, no sample missing on any device, no message the
+# recording thread could not take), the daemon's CPU use (user + sys over
 # the run, in cores) and per device, its peak RSS, and the p50/p99 latency from frame arrival to
 # pose output measured inside the daemon. The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
@@ -64,9 +65,10 @@ t = open(f"{work}/time.txt").read()
 counts = [int(x) for x in re.findall(r"device \d+: (\d+) samples", d)]
 missing = sum(int(x) for x in re.findall(r"(\d+) missing in", d))
 dropped = re.search(r"(\d+) bytes dropped inside the daemon", d)
+unrecorded = re.search(r"(\d+) messages not recorded", d)
 expected = round(640 * secs)
 lossless = (len(counts) == n and all(c == expected for c in counts) and missing == 0
-            and dropped is None)
+            and dropped is None and unrecorded is None)
 user = float(re.search(r"User time \(seconds\): ([\d.]+)", t).group(1))
 sys_ = float(re.search(r"System time \(seconds\): ([\d.]+)", t).group(1))
 rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024
@@ -79,6 +81,7 @@ print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f
       f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
-          f"dropped {dropped.group(1) if dropped else 0} bytes)")
+          f"dropped {dropped.group(1) if dropped else 0} bytes, "
+          f"{unrecorded.group(1) if unrecorded else 0} messages not recorded)")
 EOF
 done

@@ -3,8 +3,11 @@
 //! with `--source tcp-listen:…`.
 //!
 //! The firmware model's `walk` is simulated once (clean channel) and its USB frames are
-//! re-addressed for every device, so that generating 1000 devices costs a copy, not 1000
-//! simulations; the sender paces every device's frames by their receiver time stamps.
+//! re-addressed for every device as they are sent, so that generating 1000 devices costs an
+//! encode per frame, not 1000 simulations; the sender paces every device's frames by their
+//! receiver time stamps. Frames are not stored per device: a generator that streamed 1000
+//! devices' precomputed frames (≈ 100 MB for 10 s) through the shared L3 cache evicted the
+//! daemon's state on the other core, which a real USB receiver does not.
 //!
 //! Independent devices are not phase-locked: each device's packets are offset by its share of
 //! one packet period (6.25 ms at 640 Hz, 4 samples per packet), so that their arrivals spread
@@ -39,14 +42,11 @@ struct Args {
     synchronous: bool,
 }
 
-/// One device's frames: (send time s, encoded USB bytes).
-type DeviceFrames = Vec<(f64, Vec<u8>)>;
-
 /// One USB frame of the template device: its time offset and its decoded content.
 struct Template {
     t_s: f64,
-    /// `Some((timestamp, rssi, lqi, radio frame bytes))` for radio frames, `None` for status.
-    radio: Option<(u32, i8, u8, Vec<u8>)>,
+    /// `Some((timestamp, rssi, lqi, packet))` for radio frames, `None` for status.
+    radio: Option<(u32, i8, u8, firmware_proto::RadioPacket)>,
     encoded: Vec<u8>,
 }
 
@@ -80,7 +80,7 @@ fn template(seconds: f64) -> Result<Vec<Template>> {
                 r.timestamp_us,
                 r.rssi_raw,
                 r.lqi_status,
-                r.frame.as_bytes().to_vec(),
+                r.frame.to_packet(),
             )),
             UsbFrame::Status(_) => None,
         };
@@ -98,34 +98,40 @@ fn template(seconds: f64) -> Result<Vec<Template>> {
 /// One packet period at 640 Hz with 4 samples per packet, s.
 const PACKET_PERIOD_S: f64 = 4.0 / 640.0;
 
-/// Frames of device `address`, to be sent `phase_s` after their template time.
-fn device_stream(tpl: &[Template], address: u8, first: bool, phase_s: f64) -> Result<DeviceFrames> {
-    let mut out = Vec::with_capacity(tpl.len());
-    let mut radio = [0u8; 96];
-    let mut wire = [0u8; 128];
-    for f in tpl {
-        match &f.radio {
-            None if first => out.push((f.t_s + phase_s, f.encoded.clone())),
-            None => {}
-            Some((ts, rssi, lqi, bytes)) => {
-                let mut p = RadioFrame::parse(bytes)?.to_packet();
-                p.address = address;
-                let n = p.encode_without_crc(&mut radio)?;
-                let rx = RadioReception {
-                    timestamp_us: *ts,
-                    rssi_raw: *rssi,
-                    lqi_status: *lqi,
-                    frame: RadioFrame::parse(&radio[..n])?,
-                };
-                let m = UsbFrame::Radio(rx).encode(&mut wire)?;
-                out.push((f.t_s + phase_s, wire[..m].to_vec()));
-            }
-        }
-    }
-    Ok(out)
+/// One device of a receiver: its address, its phase (s) and whether it also carries the
+/// receiver's own status frames.
+struct Device {
+    address: u8,
+    phase_s: f64,
+    first: bool,
 }
 
-fn send(addr: &str, devices: Vec<DeviceFrames>, start: Instant) -> Result<u64> {
+/// Appends template frame `f` as sent for device `d` (nothing for another device's share of
+/// the receiver status frames).
+fn encode_for(f: &Template, d: &Device, out: &mut Vec<u8>) -> Result<()> {
+    let mut radio = [0u8; 96];
+    let mut wire = [0u8; 128];
+    match &f.radio {
+        None if d.first => out.extend_from_slice(&f.encoded),
+        None => {}
+        Some((ts, rssi, lqi, packet)) => {
+            let mut p = packet.clone();
+            p.address = d.address;
+            let n = p.encode_without_crc(&mut radio)?;
+            let rx = RadioReception {
+                timestamp_us: *ts,
+                rssi_raw: *rssi,
+                lqi_status: *lqi,
+                frame: RadioFrame::parse(&radio[..n])?,
+            };
+            let m = UsbFrame::Radio(rx).encode(&mut wire)?;
+            out.extend_from_slice(&wire[..m]);
+        }
+    }
+    Ok(())
+}
+
+fn send(addr: &str, tpl: &[Template], devices: Vec<Device>, start: Instant) -> Result<u64> {
     let mut sock = TcpStream::connect(addr).with_context(|| format!("connecting {addr}"))?;
     sock.set_nodelay(true)?;
     let mut next = vec![0usize; devices.len()];
@@ -135,15 +141,15 @@ fn send(addr: &str, devices: Vec<DeviceFrames>, start: Instant) -> Result<u64> {
         let now = start.elapsed().as_secs_f64();
         let mut left = false;
         buf.clear();
-        for (d, frames) in devices.iter().enumerate() {
-            while let Some((t, bytes)) = frames.get(next[d]) {
-                if *t > now {
+        for (i, d) in devices.iter().enumerate() {
+            while let Some(f) = tpl.get(next[i]) {
+                if f.t_s + d.phase_s > now {
                     break;
                 }
-                buf.extend_from_slice(bytes);
-                next[d] += 1;
+                encode_for(f, d, &mut buf)?;
+                next[i] += 1;
             }
-            left |= next[d] < frames.len();
+            left |= next[i] < tpl.len();
         }
         if !buf.is_empty() {
             sock.write_all(&buf)?;
@@ -168,7 +174,7 @@ fn main() -> Result<()> {
     }
     let tpl = template(a.seconds)?;
     let samples_per_device: usize = tpl.iter().filter(|f| f.radio.is_some()).count();
-    let mut per_rx: Vec<Vec<DeviceFrames>> = (0..receivers).map(|_| Vec::new()).collect();
+    let mut per_rx: Vec<Vec<Device>> = (0..receivers).map(|_| Vec::new()).collect();
     for d in 0..a.devices {
         let (rx, k) = (d % receivers, d / receivers);
         let phase = if a.synchronous {
@@ -176,7 +182,11 @@ fn main() -> Result<()> {
         } else {
             PACKET_PERIOD_S * d as f64 / a.devices as f64
         };
-        per_rx[rx].push(device_stream(&tpl, (k + 1) as u8, k == 0, phase)?);
+        per_rx[rx].push(Device {
+            address: (k + 1) as u8,
+            phase_s: phase,
+            first: k == 0,
+        });
     }
     eprintln!(
         "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), {}, sending to {}",
@@ -190,12 +200,14 @@ fn main() -> Result<()> {
         },
         a.connect
     );
+    let tpl = std::sync::Arc::new(tpl);
     let start = Instant::now();
     let handles: Vec<_> = per_rx
         .into_iter()
         .map(|devs| {
             let addr = a.connect.clone();
-            std::thread::spawn(move || send(&addr, devs, start))
+            let tpl = tpl.clone();
+            std::thread::spawn(move || send(&addr, &tpl, devs, start))
         })
         .collect();
     let mut total = 0;

@@ -66,8 +66,10 @@ pub struct RunOutcome {
     pub station: Station,
     /// Bytes live sources had to drop because processing fell behind.
     pub dropped_bytes: u64,
-    /// Notices shown during the run.
+    /// Notices of the run.
     pub notices: Vec<String>,
+    /// Whether they were printed as they came (not with `--quiet`).
+    pub notices_printed: bool,
 }
 
 /// Installs Ctrl-C / SIGTERM handling once; the flag asks every reader to stop.
@@ -221,6 +223,7 @@ pub fn run_with(
         station,
         dropped_bytes: dropped.load(Ordering::Relaxed),
         notices,
+        notices_printed: !quiet,
     })
 }
 
@@ -266,10 +269,17 @@ pub fn print_link_summary(out: &RunOutcome) {
         }
     }
     if !out.notices.is_empty() {
-        println!(
-            "  {} notices during the run (shown above as they came)",
-            out.notices.len()
-        );
+        if out.notices_printed {
+            println!(
+                "  {} notices during the run (shown above as they came)",
+                out.notices.len()
+            );
+        } else {
+            println!("  {} notices during the run:", out.notices.len());
+            for n in &out.notices {
+                println!("    {n}");
+            }
+        }
     }
     if out.dropped_bytes > 0 {
         println!(

@@ -203,3 +203,78 @@ impl DeviceLive {
         out
     }
 }
+
+/// Key of a device's live state: (stream, radio address).
+pub type LiveKey = (super::feed::StreamId, u8);
+
+/// The live states of all devices, in key order, with the last one looked up cached: a
+/// packet's four samples (and its auxiliary reading) come one after another, so three of four
+/// lookups at a thousand devices skip the map.
+#[derive(Default)]
+pub struct LiveDevices {
+    index: std::collections::BTreeMap<LiveKey, usize>,
+    states: Vec<DeviceLive>,
+    last: Option<(LiveKey, usize)>,
+}
+
+impl LiveDevices {
+    /// The state of `key`, created by `make` on first use.
+    pub fn get_or_try_insert(
+        &mut self,
+        key: LiveKey,
+        make: impl FnOnce() -> Result<DeviceLive>,
+    ) -> Result<&mut DeviceLive> {
+        let i = match self.last {
+            Some((k, i)) if k == key => i,
+            _ => {
+                let i = match self.index.get(&key) {
+                    Some(&i) => i,
+                    None => {
+                        self.states.push(make()?);
+                        let i = self.states.len() - 1;
+                        self.index.insert(key, i);
+                        i
+                    }
+                };
+                self.last = Some((key, i));
+                i
+            }
+        };
+        Ok(&mut self.states[i])
+    }
+
+    /// The state of `key`, if it exists.
+    pub fn get_mut(&mut self, key: &LiveKey) -> Option<&mut DeviceLive> {
+        let i = *self.index.get(key)?;
+        self.states.get_mut(i)
+    }
+
+    /// Whether no device has live state.
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// The keys, in order.
+    pub fn keys(&self) -> impl Iterator<Item = LiveKey> + '_ {
+        self.index.keys().copied()
+    }
+
+    /// The states, in key order.
+    pub fn values(&self) -> impl Iterator<Item = &DeviceLive> + '_ {
+        self.index.values().map(|&i| &self.states[i])
+    }
+
+    /// (key, state) pairs, in key order.
+    pub fn iter(&self) -> impl Iterator<Item = (&LiveKey, &DeviceLive)> + '_ {
+        self.index.iter().map(|(k, &i)| (k, &self.states[i]))
+    }
+}
+
+impl<'a> IntoIterator for &'a LiveDevices {
+    type Item = (&'a LiveKey, &'a DeviceLive);
+    type IntoIter = Box<dyn Iterator<Item = Self::Item> + 'a>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        Box::new(self.iter())
+    }
+}

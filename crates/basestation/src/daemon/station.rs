@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::engine::Sink;
 use super::feed::StreamId;
-use super::live::{DeviceLive, Latency, LiveOptions};
+use super::live::{DeviceLive, Latency, LiveDevices, LiveOptions};
 use super::writer::{Op, Writer};
 
 /// The host clock, s since the session started (the feed's clock).
@@ -83,9 +83,12 @@ pub struct Station {
     pub receivers: BTreeMap<StreamId, u32>,
     live_opts: LiveOptions,
     /// Live calibration / tracking state of each (stream, device).
-    pub live: BTreeMap<(StreamId, u8), DeviceLive>,
+    pub live: LiveDevices,
     /// Frame arrival → pose latency (only measured when a clock is set).
     pub latency: Latency,
+    /// Arrival times (s) of the frames whose poses came out of the input being processed; their
+    /// latencies are taken against one clock reading when it is done.
+    pose_arrivals: Vec<f64>,
     clock: Option<Clock>,
     /// Things worth telling the user that are not errors (tracker restarts, …).
     pub notices: Vec<String>,
@@ -122,8 +125,9 @@ impl Station {
             recorded_messages: 0,
             receivers: BTreeMap::new(),
             live_opts: LiveOptions::default(),
-            live: BTreeMap::new(),
+            live: LiveDevices::default(),
             latency: Latency::default(),
+            pose_arrivals: Vec::new(),
             clock: None,
             notices: Vec::new(),
         })
@@ -188,11 +192,9 @@ impl Station {
     }
 
     fn live_device(&mut self, stream: StreamId, address: u8) -> Result<&mut DeviceLive> {
-        use std::collections::btree_map::Entry;
-        match self.live.entry((stream, address)) {
-            Entry::Occupied(e) => Ok(e.into_mut()),
-            Entry::Vacant(e) => Ok(e.insert(DeviceLive::new(&self.live_opts, 640.0)?)),
-        }
+        let opts = &self.live_opts;
+        self.live
+            .get_or_try_insert((stream, address), || DeviceLive::new(opts, 640.0))
     }
 
     /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
@@ -202,8 +204,8 @@ impl Station {
         let (_, _, pose) = live.imu(s);
         if let Some((p, keep)) = pose {
             self.link.poses += 1;
-            if let Some(c) = &self.clock {
-                self.latency.record(c() - s.host_time_s);
+            if self.clock.is_some() {
+                self.pose_arrivals.push(s.host_time_s);
             }
             if keep {
                 self.op(Op::Pose {
@@ -400,6 +402,13 @@ impl Sink for Station {
     }
 
     fn end_of_input(&mut self) -> Result<()> {
+        // A pose is out when the input that produced it is done (one clock reading per input).
+        if let (Some(c), false) = (&self.clock, self.pose_arrivals.is_empty()) {
+            let now = c();
+            for t in self.pose_arrivals.drain(..) {
+                self.latency.record(now - t);
+            }
+        }
         self.hand_over(false);
         Ok(())
     }
@@ -412,7 +421,7 @@ impl Sink for Station {
 
     fn finish(&mut self) -> Result<()> {
         // The trackers hold the last look-ahead's worth of poses back; they are output now.
-        let keys: Vec<(StreamId, u8)> = self.live.keys().copied().collect();
+        let keys: Vec<(StreamId, u8)> = self.live.keys().collect();
         for (stream, address) in keys {
             let dev = self.device_id(stream, address);
             let rest = self
