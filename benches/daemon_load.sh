@@ -7,7 +7,10 @@
 # Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder,
 # SYNC=1 to have all devices send in the same instant (default: their packet phases spread over
 # the 6.25 ms packet period, as independent devices' are; see the generator's docs),
-# DETECTOR=shoe|adaptive (default adaptive, the tracker default), CORE (default 0) is the core
+# HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
+# (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
+# pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,
+# the tracker default), CORE (default 0) is the core
 # the daemon is pinned to (all its threads: readers, processing, recording); the generator runs
 # on the other core. CORE=none runs both unpinned (the daemon may then use both cores).
 #
@@ -38,7 +41,7 @@ else
   PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; hugepages=${HUGEPAGES:-0}"
 printf '%6s %10s %9s %10s %11s %9s %9s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms
 PORT=7790
 for N in "${NS[@]}"; do
@@ -46,7 +49,9 @@ for N in "${NS[@]}"; do
   REC_ARGS=(--record "$WORK/load.mcap")
   [ "${RECORD:-1}" = 0 ] && REC_ARGS=()
   # The daemon runs a little longer than the generator so that the tail is processed.
-  "${PIN_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
+  ENV_D=()
+  [ "${HUGEPAGES:-0}" = 1 ] && ENV_D=(env GLIBC_TUNABLES=glibc.malloc.hugetlb=1)
+  "${PIN_D[@]}" "${ENV_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
     "$BIN" run --quiet --source "tcp-listen:127.0.0.1:$PORT" --calibration "$CAL" --track \
     --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
     > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &

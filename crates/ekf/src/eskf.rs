@@ -380,8 +380,16 @@ impl Eskf {
         let (k0, k1, k2) = columns3(&ks);
         for (c, col) in m.chunks_exact_mut(15).enumerate() {
             let (h0, h1, h2) = (hs[c], hs[15 + c], hs[30 + c]);
-            // Zipped iterators (no index checks) let the compiler vectorise.
-            for (((x, a), b), d) in col.iter_mut().zip(k0).zip(k1).zip(k2) {
+            // Only the upper triangle (rows ..= c of column c): the lower one is mirrored from
+            // it below, so computing it too only cost time (the ZUPT runs on every stance
+            // sample). Zipped iterators (no index checks) let the compiler vectorise.
+            let n = c + 1;
+            for (((x, a), b), d) in col[..n]
+                .iter_mut()
+                .zip(&k0[..n])
+                .zip(&k1[..n])
+                .zip(&k2[..n])
+            {
                 *x -= a * h0 + b * h1 + d * h2;
             }
         }

@@ -212,7 +212,7 @@ impl Station {
                     dev,
                     ns,
                     seq: (s.index & 0xFFFF_FFFF) as u32,
-                    state: p,
+                    state: Box::new(p),
                 });
             }
         }
@@ -437,7 +437,7 @@ impl Sink for Station {
                         dev,
                         ns,
                         seq: 0,
-                        state: p,
+                        state: Box::new(p),
                     });
                 }
             }

@@ -79,8 +79,9 @@ pub enum Op {
         ns: u64,
         /// Sample index.
         seq: u32,
-        /// The state.
-        state: ekf::NavState,
+        /// The state (boxed: it is the largest op and one sample in `pose_every` has one, so
+        /// boxing keeps every op, and the queue, at the IMU op's size).
+        state: Box<ekf::NavState>,
     },
     /// Link statistics snapshot.
     Stats {
@@ -113,8 +114,11 @@ pub struct Writer {
 }
 
 /// Batches queued between the processing and the recording thread: at most about
-/// `QUEUE_BATCHES × HAND_OVER_OPS` ops (≈ 120 B each), 0.4 s of a thousand devices, ≈ 30 MB.
-const QUEUE_BATCHES: usize = 64;
+/// `QUEUE_BATCHES × HAND_OVER_OPS` ops (≈ 80 B each, ≈ 90 MB), 1.5 s of a thousand devices.
+/// The recording thread runs in the processing thread's idle time; when every device stands
+/// still at once (ZUPT on every sample) processing can take the whole core for a few seconds,
+/// and the queue is what carries the recording through such a peak without dropping.
+const QUEUE_BATCHES: usize = 256;
 
 /// Ops collected before a batch is handed over (the engine's 0.1 s tick hands over whatever
 /// there is). Handing over every read woke the recording thread thousands of times a second;

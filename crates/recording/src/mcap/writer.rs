@@ -161,6 +161,8 @@ pub struct Recorder<W: Write = BufWriter<File>> {
     stats_sequence: u32,
     schemas: BTreeMap<&'static str, u16>,
     channels: BTreeMap<(DeviceId, Kind), u16>,
+    /// The channel looked up last: a packet's samples come one after another.
+    last_channel: Option<((DeviceId, Kind), u16)>,
     buf: Vec<u8>,
     last_flush_ns: Option<u64>,
     stats: RecorderStats,
@@ -210,6 +212,7 @@ impl<W: Write> Recorder<W> {
             stats_sequence: 0,
             schemas: BTreeMap::new(),
             channels: BTreeMap::new(),
+            last_channel: None,
             buf: Vec::with_capacity(512),
             last_flush_ns: None,
             stats: RecorderStats::default(),
@@ -329,7 +332,12 @@ impl<W: Write> Recorder<W> {
     }
 
     fn device_channel(&mut self, device: DeviceId, kind: Kind) -> Result<u16> {
+        match self.last_channel {
+            Some((k, id)) if k == (device, kind) => return Ok(id),
+            _ => {}
+        }
         if let Some(&id) = self.channels.get(&(device, kind)) {
+            self.last_channel = Some(((device, kind), id));
             return Ok(id);
         }
         let t = kind.msg_type();
