@@ -18,7 +18,9 @@
 # daemon: no bytes dropped at the input queue, no sample missing on any device, no message the
 # recording thread could not take), the daemon's CPU use (user + sys over
 # the run, in cores) and per device, its peak RSS, and the p50/p99 latency from frame arrival to
-# pose output measured inside the daemon. The generator (crates/basestation/examples/loadgen.rs)
+# pose output measured inside the daemon, over the whole run and (steady_p99_ms) for frames
+# arriving 5 s or more after the first pose's (the start allocates every device's state and
+# aligns every tracker at once). The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -42,7 +44,7 @@ else
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; hugepages=${HUGEPAGES:-0}"
-printf '%6s %10s %9s %10s %11s %9s %9s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms
+printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms
 PORT=7790
 for N in "${NS[@]}"; do
   PORT=$((PORT + 1))
@@ -78,12 +80,14 @@ user = float(re.search(r"User time \(seconds\): ([\d.]+)", t).group(1))
 sys_ = float(re.search(r"System time \(seconds\): ([\d.]+)", t).group(1))
 rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024
 lat = re.search(r"p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
+steady = re.search(r"after the first \d+ s: p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
 # CPU over the data period (the daemon idles for the extra seconds at the end).
 cores = (user + sys_) / secs
 samples = sum(counts)
 us = (user + sys_) / max(samples, 1) * 1e6
 print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f} {rss:9.0f} "
-      f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9}")
+      f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9} "
+      f"{steady.group(2) if steady else '-':>13}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
           f"dropped {dropped.group(1) if dropped else 0} bytes, "

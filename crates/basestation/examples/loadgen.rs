@@ -115,7 +115,7 @@ fn encode_for(f: &Template, d: &Device, out: &mut Vec<u8>) -> Result<()> {
         None if d.first => out.extend_from_slice(&f.encoded),
         None => {}
         Some((ts, rssi, lqi, packet)) => {
-            let mut p = packet.clone();
+            let mut p = *packet;
             p.address = d.address;
             let n = p.encode_without_crc(&mut radio)?;
             let rx = RadioReception {

@@ -2,6 +2,10 @@
 //! `Imu` messages per second, mag/temperature at 10 Hz) written to a real file in a temporary
 //! directory with the default options (128 KiB zstd chunks, flush every second of log time).
 //!
+//! The `thousand_devices_1s` case is the daemon's load goal: one second of 1000 devices
+//! interleaved packet by packet (5 receivers, a raw read per receiver and millisecond, IMU
+//! messages encoded from values as the daemon does, every 10th sample a pose).
+//!
 //! `cargo bench -p recording --bench mcap_write -- --warm-up-time 1 --measurement-time 3`
 //! Criterion reports elements/s = messages/s.
 
@@ -77,7 +81,81 @@ fn write_seconds(path: &std::path::Path, seconds: u64) -> u64 {
     stats.messages
 }
 
+/// One second of 1000 devices as the daemon writes it; returns messages written.
+fn write_thousand(path: &std::path::Path) -> u64 {
+    let mut rec = Recorder::create(path, &session(), RecorderOptions::default()).unwrap();
+    let raw = [0x55u8; 2000];
+    let mut n = 0;
+    for ms in 0..1000u64 {
+        let t = T0 + ms * 1_000_000;
+        for receiver in 0..5 {
+            rec.write_raw_from(receiver, t, &raw).unwrap();
+            n += 1;
+        }
+        // A packet period is 6.25 ms: each millisecond 1/6.25 of the devices send.
+        for d in (0..1000u32).filter(|d| (u64::from(*d) + ms * 160) % 1000 < 160) {
+            let dev = recording::mcap::DeviceId {
+                receiver: d % 5,
+                address: (d / 5 + 1) as u8,
+            };
+            for j in 0..4u64 {
+                let g = 0.001 * ((ms + j) % 1000) as f64;
+                let v = ros2::ImuValues {
+                    stamp: ros2::Time::from_ns(t + j * 1_562_500),
+                    frame_id: "imu",
+                    gyro_radps: [g, -g, 0.01],
+                    accel_mps2: [0.1, -0.2, 9.81],
+                };
+                rec.write_imu_values(dev, t, ms as u32, &v).unwrap();
+                n += 1;
+            }
+            if ms % 5 == 0 {
+                let h = ros2::Header {
+                    stamp: ros2::Time::from_ns(t),
+                    frame_id: "nav".into(),
+                };
+                let p = ros2::PoseStamped {
+                    header: h,
+                    pose: ros2::Pose {
+                        position: ros2::Point {
+                            x: g_of(ms),
+                            y: 0.0,
+                            z: 0.0,
+                        },
+                        orientation: ros2::Quaternion {
+                            x: 0.0,
+                            y: 0.0,
+                            z: 0.0,
+                            w: 1.0,
+                        },
+                    },
+                };
+                rec.write_pose(dev, t, ms as u32, &p).unwrap();
+                n += 1;
+            }
+        }
+    }
+    rec.finish().unwrap();
+    n
+}
+
+fn g_of(ms: u64) -> f64 {
+    ms as f64 * 1e-3
+}
+
 fn bench(c: &mut Criterion) {
+    {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("thousand.mcap");
+        let n = write_thousand(&path);
+        let mut g = c.benchmark_group("mcap_recorder");
+        g.throughput(Throughput::Elements(n));
+        g.sample_size(10);
+        g.bench_function("thousand_devices_1s", |b| {
+            b.iter(|| black_box(write_thousand(&path)))
+        });
+        g.finish();
+    }
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bench.mcap");
     let seconds = 10;

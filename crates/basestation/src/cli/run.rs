@@ -351,6 +351,20 @@ pub fn print_live_summary(st: &Station) {
             st.latency.count()
         );
     }
+    if let (Some(p50), Some(p99), Some(max)) = (
+        st.latency_steady.quantile_s(0.5),
+        st.latency_steady.quantile_s(0.99),
+        st.latency_steady.max_s(),
+    ) {
+        println!(
+            "  after the first {:.0} s: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
+            crate::daemon::station::STEADY_AFTER_S,
+            p50 * 1e3,
+            p99 * 1e3,
+            max * 1e3,
+            st.latency_steady.count()
+        );
+    }
     for n in &st.notices {
         println!("  note: {n}");
     }

@@ -21,6 +21,10 @@ pub type Clock = std::sync::Arc<dyn Fn() -> f64 + Send + Sync>;
 /// beyond it samples are still recorded but no longer collected, and the summary says so.
 pub const MAX_COLLECTED_SAMPLES: u64 = 4 * 3600 * 640;
 
+/// Poses of frames that arrived this long (s) after the first pose's frame count as steady
+/// state in [`Station::latency_steady`].
+pub const STEADY_AFTER_S: f64 = 5.0;
+
 /// Link counters written to `/link/stats` once per second.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct LinkStats {
@@ -86,6 +90,10 @@ pub struct Station {
     pub live: LiveDevices,
     /// Frame arrival → pose latency (only measured when a clock is set).
     pub latency: Latency,
+    /// The same for frames that arrived [`STEADY_AFTER_S`] or more after the first pose's:
+    /// without the start, when every device's state is allocated and every tracker aligns.
+    pub latency_steady: Latency,
+    first_arrival_s: Option<f64>,
     /// Arrival times (s) of the frames whose poses came out of the input being processed; their
     /// latencies are taken against one clock reading when it is done.
     pose_arrivals: Vec<f64>,
@@ -127,6 +135,8 @@ impl Station {
             live_opts: LiveOptions::default(),
             live: LiveDevices::default(),
             latency: Latency::default(),
+            latency_steady: Latency::default(),
+            first_arrival_s: None,
             pose_arrivals: Vec::new(),
             clock: None,
             notices: Vec::new(),
@@ -198,8 +208,13 @@ impl Station {
     }
 
     /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
-    fn live_imu(&mut self, stream: StreamId, ns: u64, s: &pipeline::ImuSample) -> Result<()> {
-        let dev = self.device_id(stream, s.device);
+    fn live_imu(
+        &mut self,
+        stream: StreamId,
+        dev: DeviceId,
+        ns: u64,
+        s: &pipeline::ImuSample,
+    ) -> Result<()> {
         let live = self.live_device(stream, s.device)?;
         let (_, _, pose) = live.imu(s);
         if let Some((p, keep)) = pose {
@@ -311,7 +326,7 @@ impl Sink for Station {
                     accel_mps2: s.accel_mps2,
                 });
                 if self.is_live() {
-                    self.live_imu(stream, ns, s)?;
+                    self.live_imu(stream, dev, ns, s)?;
                 }
             }
             Event::Aux(a) => {
@@ -405,8 +420,12 @@ impl Sink for Station {
         // A pose is out when the input that produced it is done (one clock reading per input).
         if let (Some(c), false) = (&self.clock, self.pose_arrivals.is_empty()) {
             let now = c();
+            let first = *self.first_arrival_s.get_or_insert(self.pose_arrivals[0]);
             for t in self.pose_arrivals.drain(..) {
                 self.latency.record(now - t);
+                if t - first >= STEADY_AFTER_S {
+                    self.latency_steady.record(now - t);
+                }
             }
         }
         self.hand_over(false);

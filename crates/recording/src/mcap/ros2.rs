@@ -200,6 +200,7 @@ pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
     let (stamp, frame_id, gyro_radps, accel_mps2) =
         (v.stamp, v.frame_id, v.gyro_radps, v.accel_mps2);
     out.clear();
+    out.reserve(4 + 8 + 4 + frame_id.len() + 8 + 37 * 8);
     // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
     out.extend_from_slice(&stamp.sec.to_le_bytes());
@@ -211,26 +212,20 @@ pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
     while !(out.len() - 4).is_multiple_of(8) {
         out.push(0);
     }
-    let mut f = |v: f64| out.extend_from_slice(&v.to_le_bytes());
-    // orientation (x, y, z, w) = identity, marked unknown by covariance[0] = -1.
-    for v in [0.0, 0.0, 0.0, 1.0, -1.0] {
-        f(v);
+    // The 37 doubles after the header, in one stack buffer and one copy: orientation (x, y, z,
+    // w) = identity, marked unknown by covariance[0] = −1, the rate, its covariance (zeros =
+    // unknown), the specific force and its covariance.
+    let mut body = [0u8; 37 * 8];
+    let mut put = |i: usize, v: f64| body[i * 8..i * 8 + 8].copy_from_slice(&v.to_le_bytes());
+    put(3, 1.0);
+    put(4, -1.0);
+    for (k, v) in gyro_radps.into_iter().enumerate() {
+        put(13 + k, v);
     }
-    for _ in 0..8 {
-        f(0.0);
+    for (k, v) in accel_mps2.into_iter().enumerate() {
+        put(25 + k, v);
     }
-    for v in gyro_radps {
-        f(v);
-    }
-    for _ in 0..9 {
-        f(0.0);
-    }
-    for v in accel_mps2 {
-        f(v);
-    }
-    for _ in 0..9 {
-        f(0.0);
-    }
+    out.extend_from_slice(&body);
 }
 
 /// Decodes a ROS 2 CDR message (either byte order) written by any ROS 2 tool.

@@ -299,11 +299,11 @@ impl<W: Write> McapSink<W> {
         let chunk_length = self.pos + self.pending.len() as u64 - chunk_start;
         // Message indexes in channel order, as the `mcap` crate writes them.
         self.chunk.touched.sort_unstable();
-        let mut message_index_offsets = std::collections::BTreeMap::new();
+        let mut offsets = Vec::with_capacity(self.chunk.touched.len());
         let index_start = self.pos + self.pending.len() as u64;
         for &ch in &self.chunk.touched {
             let entries = &mut self.chunk.index[usize::from(ch)];
-            message_index_offsets.insert(ch, self.pos + self.pending.len() as u64);
+            offsets.push((ch, self.pos + self.pending.len() as u64));
             let buf = &mut self.index_buf;
             buf.clear();
             buf.extend_from_slice(&ch.to_le_bytes());
@@ -320,6 +320,8 @@ impl<W: Write> McapSink<W> {
             })?;
         }
         let message_index_length = self.pos + self.pending.len() as u64 - index_start;
+        // Sorted already: collecting builds the map in bulk instead of one insert per channel.
+        let message_index_offsets = offsets.into_iter().collect();
         self.chunk_indexes.push(ChunkIndex {
             message_start_time: start,
             message_end_time: end,
