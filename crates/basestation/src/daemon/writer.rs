@@ -295,23 +295,13 @@ fn write(rec: &mut Recorder, op: Op) -> Result<()> {
             state: p,
         } => {
             let q = p.q_nb.quaternion();
-            let msg = ros2::PoseStamped {
-                header: header(p.t, "nav"),
-                pose: ros2::Pose {
-                    position: ros2::Point {
-                        x: p.pos.x,
-                        y: p.pos.y,
-                        z: p.pos.z,
-                    },
-                    orientation: ros2::Quaternion {
-                        x: q.i,
-                        y: q.j,
-                        z: q.k,
-                        w: q.w,
-                    },
-                },
+            let values = ros2::PoseValues {
+                stamp: Time::from_ns((p.t.max(0.0) * 1e9) as u64),
+                frame_id: "nav",
+                position_m: [p.pos.x, p.pos.y, p.pos.z],
+                orientation_xyzw: [q.i, q.j, q.k, q.w],
             };
-            rec.write_pose(dev, ns, seq, &msg)?;
+            rec.write_pose_values(dev, ns, seq, &values)?;
         }
         Op::Stats { ns, stats } => rec.write_link_stats(ns, &*stats)?,
         Op::DeviceInfo { dev, meta } => rec.write_device_info(dev, meta)?,

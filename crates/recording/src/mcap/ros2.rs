@@ -193,14 +193,11 @@ pub struct ImuValues<'a> {
     pub accel_mps2: [f64; 3],
 }
 
-/// Encodes `Imu::without_orientation` of `v` into `out` (cleared first) with the same bytes as
-/// [`encode`], without building the message: the daemon writes one per sample, and the generic
-/// serializer plus the `String` it needs cost more than the rest of the recording path.
-pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
-    let (stamp, frame_id, gyro_radps, accel_mps2) =
-        (v.stamp, v.frame_id, v.gyro_radps, v.accel_mps2);
+/// Clears `out` and writes the encapsulation and a `std_msgs/Header`, padded to the 8-byte
+/// alignment of the doubles that follow (`body` bytes of them, reserved).
+fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
     out.clear();
-    out.reserve(4 + 8 + 4 + frame_id.len() + 8 + 37 * 8);
+    out.reserve(4 + 8 + 4 + frame_id.len() + 8 + body);
     // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
     out.extend_from_slice(&stamp.sec.to_le_bytes());
@@ -212,6 +209,36 @@ pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
     while !(out.len() - 4).is_multiple_of(8) {
         out.push(0);
     }
+}
+
+/// The values of a `geometry_msgs/msg/PoseStamped`, for [`encode_pose`].
+#[derive(Debug, Clone, Copy)]
+pub struct PoseValues<'a> {
+    /// Time of the pose.
+    pub stamp: Time,
+    /// Coordinate frame.
+    pub frame_id: &'a str,
+    /// Position, m.
+    pub position_m: [f64; 3],
+    /// Attitude quaternion in ROS order (x, y, z, w).
+    pub orientation_xyzw: [f64; 4],
+}
+
+/// Encodes the `PoseStamped` of `v` into `out` (cleared first) with the same bytes as
+/// [`encode`]: the daemon writes one per tracked device every `pose_every` samples.
+pub fn encode_pose(v: &PoseValues<'_>, out: &mut Vec<u8>) {
+    encode_header(v.stamp, v.frame_id, 7 * 8, out);
+    for x in v.position_m.into_iter().chain(v.orientation_xyzw) {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+/// Encodes `Imu::without_orientation` of `v` into `out` (cleared first) with the same bytes as
+/// [`encode`], without building the message: the daemon writes one per sample, and the generic
+/// serializer plus the `String` it needs cost more than the rest of the recording path.
+pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
+    let (gyro_radps, accel_mps2) = (v.gyro_radps, v.accel_mps2);
+    encode_header(v.stamp, v.frame_id, 37 * 8, out);
     // The 37 doubles after the header, in one stack buffer and one copy: orientation (x, y, z,
     // w) = identity, marked unknown by covariance[0] = −1, the rate, its covariance (zeros =
     // unknown), the specific force and its covariance.
@@ -363,6 +390,45 @@ mod tests {
                 frame_id: frame_id.into(),
             };
             encode(&Imu::without_orientation(h, g, a), &mut slow).unwrap();
+            assert_eq!(fast, slow, "frame_id {frame_id:?}");
+        }
+    }
+
+    #[test]
+    fn direct_pose_encoding_is_byte_identical_to_serde() {
+        let (mut fast, mut slow) = (Vec::new(), Vec::new());
+        for frame_id in ["", "a", "nav", "abcdefg", "abcdefgh", "nav-frame-123"] {
+            let stamp = Time {
+                sec: 1_700_000_123,
+                nanosec: 987_654_321,
+            };
+            let v = PoseValues {
+                stamp,
+                frame_id,
+                position_m: [1.5, -2.25, 1e-300],
+                orientation_xyzw: [0.1, -0.2, 0.3, 0.927],
+            };
+            encode_pose(&v, &mut fast);
+            let msg = PoseStamped {
+                header: Header {
+                    stamp,
+                    frame_id: frame_id.into(),
+                },
+                pose: Pose {
+                    position: Point {
+                        x: 1.5,
+                        y: -2.25,
+                        z: 1e-300,
+                    },
+                    orientation: Quaternion {
+                        x: 0.1,
+                        y: -0.2,
+                        z: 0.3,
+                        w: 0.927,
+                    },
+                },
+            };
+            encode(&msg, &mut slow).unwrap();
             assert_eq!(fast, slow, "frame_id {frame_id:?}");
         }
     }

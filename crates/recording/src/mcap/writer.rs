@@ -410,6 +410,19 @@ impl<W: Write> Recorder<W> {
         self.put_buf(channel_id, log_ns, sequence)
     }
 
+    /// Like [`Recorder::write_pose`], encoded directly from the values (no message built).
+    pub fn write_pose_values(
+        &mut self,
+        device: impl Into<DeviceId>,
+        log_ns: u64,
+        sequence: u32,
+        values: &ros2::PoseValues<'_>,
+    ) -> Result<()> {
+        let channel_id = self.device_channel(device.into(), Kind::Pose)?;
+        ros2::encode_pose(values, &mut self.buf);
+        self.put_buf(channel_id, log_ns, sequence)
+    }
+
     /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
     pub fn write_mag(
         &mut self,
