@@ -264,6 +264,7 @@ impl OnlineTracker {
         if self.runner.is_none() && self.n_in >= self.n_align {
             self.init()?;
         }
+        self.advance_stat();
         if self.n_in > self.latency {
             Ok(Some(self.process(None)))
         } else {
@@ -436,6 +437,28 @@ impl OnlineTracker {
 
     fn stat_at(&self, j: usize) -> (f64, f64) {
         self.det.ring[j & (self.det.ring.len() - 1)]
+    }
+
+    /// Computes the statistic of every sample whose centred window is complete, as samples
+    /// arrive. Left to the first output, the look-ahead's few hundred windows were computed at
+    /// once: with a thousand devices started together that burst held the daemon's processing
+    /// thread for tens of milliseconds. The values are the same (same windows, same gravity).
+    fn advance_stat(&mut self) {
+        if self.runner.is_none() || matches!(self.det.rule, Rule::GyroNorm(_)) {
+            return;
+        }
+        let w = self.det.w;
+        // No further than the next output will look (the ring holds that span, no more).
+        let half = match self.det.rule {
+            Rule::Adaptive { half, .. } => half,
+            _ => 0,
+        };
+        if self.n_in >= w {
+            let j = (self.n_in - w + w / 2).min(self.n_out + half);
+            if j >= self.det.n_t {
+                self.ensure_stat(j, None);
+            }
+        }
     }
 
     /// Computes the detector statistic for samples up to `j_hi`, with the batch driver's
