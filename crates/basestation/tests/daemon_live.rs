@@ -138,6 +138,20 @@ fn receivers_sharing_a_device_address_stay_apart() {
     ] {
         assert!(info.contains(topic), "{topic} missing:\n{info}");
     }
+    // Each receiver's metadata says where its bytes came from.
+    let meta = recording::mcap::read_raw(&rec).unwrap().metadata;
+    let mut sources: Vec<&str> = ["receiver/0", "receiver/1"]
+        .iter()
+        .map(|k| meta[*k]["source"].as_str())
+        .collect();
+    sources.sort_unstable();
+    assert_eq!(
+        sources,
+        [
+            "sim:static,duration_s=3,seed=1",
+            "sim:static,duration_s=3,seed=2"
+        ]
+    );
     // Each receiver's device exports on its own, and differs from the other's.
     let e0 = d.join("e0.csv");
     let e1 = d.join("e1.csv");

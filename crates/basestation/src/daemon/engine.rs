@@ -20,6 +20,10 @@ pub trait Sink {
     fn raw(&mut self, _stream: StreamId, _host_time_s: f64, _bytes: &[u8]) -> Result<()> {
         Ok(())
     }
+    /// A stream opened; `label` says where its bytes come from (`serial:/dev/ttyACM0`, …).
+    fn opened(&mut self, _stream: StreamId, _label: &str) -> Result<()> {
+        Ok(())
+    }
     /// One decoded event of `stream`.
     fn event(&mut self, stream: StreamId, host_time_s: f64, ev: &Event) -> Result<()>;
     /// Called after each input's events: hand what was produced on (batching point).
@@ -95,6 +99,7 @@ impl<S: Sink> Engine<S> {
     pub fn handle(&mut self, input: Input) {
         match input {
             Input::Opened { stream, label } => {
+                self.each_sink(|s| s.opened(stream, &label));
                 self.streams.insert(
                     stream,
                     StreamState {

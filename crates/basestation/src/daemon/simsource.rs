@@ -134,7 +134,12 @@ pub fn spawn_with(
     let exp = experiment(scenario, sets)?;
     let result = Arc::new(Mutex::new(SimResult::default()));
     let r = result.clone();
-    let label = format!("sim:{scenario}");
+    // The settings are part of the label: two simulated receivers of one scenario differ by
+    // them, and the recording's `receiver/<k>` metadata should tell them apart.
+    let label = std::iter::once(format!("sim:{scenario}"))
+        .chain(sets.iter().cloned())
+        .collect::<Vec<_>>()
+        .join(",");
     let prefix = label.clone();
     let thread = std::thread::spawn(move || {
         let stream = feed.open(label);

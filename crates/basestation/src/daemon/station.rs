@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use pipeline::{Event, RecordingBuilder};
-use recording::mcap::{DeviceId, SessionInfo, TempSensor};
+use recording::mcap::{DeviceId, META_RECEIVER_PREFIX, SessionInfo, TempSensor};
 use serde::Serialize;
 
 use super::engine::Sink;
@@ -85,6 +85,8 @@ pub struct Station {
     pub recorded_messages: u64,
     /// Receiver number of each stream in the recording (0, 1, … in order of first bytes).
     pub receivers: BTreeMap<StreamId, u32>,
+    /// Where each stream's bytes come from (recorded as `receiver/<k>` metadata).
+    labels: BTreeMap<StreamId, String>,
     live_opts: LiveOptions,
     /// Live calibration / tracking state of each (stream, device).
     pub live: LiveDevices,
@@ -132,6 +134,7 @@ impl Station {
             info_written: BTreeSet::new(),
             recorded_messages: 0,
             receivers: BTreeMap::new(),
+            labels: BTreeMap::new(),
             live_opts: LiveOptions::default(),
             live: LiveDevices::default(),
             latency: Latency::default(),
@@ -284,14 +287,29 @@ impl Sink for Station {
         };
         // Receivers are numbered when their first frame is written, so that the file order of
         // the raw channels is their numbering and a replay numbers them the same way.
+        let bytes: Vec<u8> = pending.drain(..end).collect();
         let next = self.receivers.len() as u32;
         let receiver = *self.receivers.entry(stream).or_insert(next);
-        let bytes: Vec<u8> = pending.drain(..end).collect();
+        if receiver == next {
+            let mut meta = BTreeMap::from([("stream".to_string(), stream.to_string())]);
+            if let Some(label) = self.labels.get(&stream) {
+                meta.insert("source".into(), label.clone());
+            }
+            self.op(Op::Metadata {
+                name: format!("{META_RECEIVER_PREFIX}{receiver}"),
+                meta,
+            });
+        }
         self.op(Op::Raw {
             receiver,
             ns,
             bytes,
         });
+        Ok(())
+    }
+
+    fn opened(&mut self, stream: StreamId, label: &str) -> Result<()> {
+        self.labels.insert(stream, label.to_string());
         Ok(())
     }
 

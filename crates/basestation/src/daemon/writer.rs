@@ -97,6 +97,13 @@ pub enum Op {
         /// Keys and values.
         meta: BTreeMap<String, String>,
     },
+    /// Any other metadata record (e.g. `receiver/<k>`).
+    Metadata {
+        /// Record name.
+        name: String,
+        /// Keys and values.
+        meta: BTreeMap<String, String>,
+    },
     /// Flush timer at log time `ns`.
     Tick(u64),
 }
@@ -305,6 +312,7 @@ fn write(rec: &mut Recorder, op: Op) -> Result<()> {
         }
         Op::Stats { ns, stats } => rec.write_link_stats(ns, &*stats)?,
         Op::DeviceInfo { dev, meta } => rec.write_device_info(dev, meta)?,
+        Op::Metadata { name, meta } => rec.write_metadata(&name, meta)?,
         Op::Tick(ns) => {
             rec.maybe_flush(ns)?;
         }

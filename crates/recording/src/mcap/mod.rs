@@ -40,6 +40,9 @@ pub const TOPIC_LINK_STATS: &str = "/link/stats";
 pub const META_SESSION: &str = "session";
 /// Name of the calibration metadata record (key `toml` holds the file text).
 pub const META_CALIBRATION: &str = "calibration";
+/// Prefix of the per-receiver metadata records (`receiver/<k>`: key `source`, where its bytes
+/// came from, e.g. `serial:/dev/ttyACM0`).
+pub const META_RECEIVER_PREFIX: &str = "receiver/";
 /// Prefix of the per-device metadata records (`device/<addr>`, `device/rx<k>/<addr>`).
 pub const META_DEVICE_PREFIX: &str = "device/";
 
