@@ -181,17 +181,7 @@ mod tests {
     #[test]
     fn kernels_agree_with_the_definition() {
         // Deterministic random walk, so the terms are small differences of large values.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut v = 0.0;
-        let x: Vec<f64> = (0..5000)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1_442_695_040_888_963_407);
-                v += (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                v
-            })
-            .collect();
+        let x = crate::testdata::random_walk(5000, 0x9e37_79b9_7f4a_7c15);
         for len in [3usize, 4, 17, 31, 32, 33, 100, 1001, 5000] {
             for m in [1usize, 2, 3, 7, 64] {
                 if len <= 2 * m {

@@ -31,6 +31,33 @@ pub mod phase;
 mod sweep;
 pub mod taus;
 
+/// Deterministic test input shared by the unit tests.
+#[cfg(test)]
+mod testdata {
+    /// Uniform values in [0, 1) from a 64-bit LCG started at `seed` (reproducible, no crate).
+    pub(crate) fn uniform(seed: u64) -> impl Iterator<Item = f64> {
+        std::iter::successors(Some(seed), |s| {
+            Some(
+                s.wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407),
+            )
+        })
+        .skip(1)
+        .map(|s| (s >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    /// A random walk of `n` steps uniform in [−0.5, 0.5): small differences of large values.
+    pub(crate) fn random_walk(n: usize, seed: u64) -> Vec<f64> {
+        uniform(seed)
+            .take(n)
+            .scan(0.0, |v, u| {
+                *v += u - 0.5;
+                Some(*v)
+            })
+            .collect()
+    }
+}
+
 pub use analysis::{Curve, NoiseModel, Options, Point, analyse};
 pub use estimators::Deviation;
 pub use kernels::Simd;

@@ -279,14 +279,9 @@ mod tests {
     #[test]
     fn prefix_sum_matches_sequential_reference() {
         let n = 3 * BLOCK + 37;
-        let mut state = 7u64;
-        let y: Vec<f64> = (0..n)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1_442_695_040_888_963_407);
-                0.25 + (state >> 11) as f64 / (1u64 << 53) as f64
-            })
+        let y: Vec<f64> = crate::testdata::uniform(7)
+            .take(n)
+            .map(|u| 0.25 + u)
             .collect();
         let tau0 = 1.0 / 340.0;
         let p = Phase::from_rate(&y, tau0).unwrap();

@@ -254,17 +254,7 @@ mod tests {
     #[test]
     fn every_order_sums_every_term_once() {
         let len = 300_001;
-        let mut state = 12345u64;
-        let mut v = 0.0;
-        let x: Vec<f64> = (0..len)
-            .map(|_| {
-                state = state
-                    .wrapping_mul(6_364_136_223_846_793_005)
-                    .wrapping_add(1_442_695_040_888_963_407);
-                v += (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                v
-            })
-            .collect();
+        let x = crate::testdata::random_walk(len, 12345);
         let ms: Vec<usize> = (0..16)
             .map(|k| 1usize << k)
             .chain([5000, 10_000, 20_000, 40_000, 12_345, 70_000])

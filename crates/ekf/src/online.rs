@@ -291,42 +291,8 @@ impl OnlineTracker {
 
     fn check(&mut self, s: &ImuSample) -> Result<(), Error> {
         let index = self.n_in;
-        let m = s.mag.unwrap_or_else(Vector3::zeros);
-        let fields = [
-            ("t", s.t),
-            ("ax", s.acc.x),
-            ("ay", s.acc.y),
-            ("az", s.acc.z),
-            ("gx", s.gyro.x),
-            ("gy", s.gyro.y),
-            ("gz", s.gyro.z),
-            ("mx", m.x),
-            ("my", m.y),
-            ("mz", m.z),
-        ];
-        for (field, value) in fields {
-            if !value.is_finite() {
-                return Err(Error::NonFinite {
-                    index,
-                    field,
-                    value,
-                });
-            }
-        }
-        if index > 0 {
-            let prev = self.sample(index - 1);
-            if s.t <= prev.t {
-                if *s == prev {
-                    self.duplicates += 1;
-                } else {
-                    return Err(Error::NonIncreasingTime {
-                        index,
-                        t_prev: prev.t,
-                        t: s.t,
-                    });
-                }
-            }
-        }
+        let prev = index.checked_sub(1).map(|j| self.sample(j));
+        self.duplicates += usize::from(track::check_sample(index, s, prev.as_ref())?);
         Ok(())
     }
 

@@ -125,48 +125,56 @@ pub fn validate(samples: &[ImuSample]) -> Result<usize, Error> {
     }
     let mut dups = 0;
     for (i, s) in samples.iter().enumerate() {
-        let mut fields: [(&'static str, f64); 10] = [
-            ("t", s.t),
-            ("ax", s.acc.x),
-            ("ay", s.acc.y),
-            ("az", s.acc.z),
-            ("gx", s.gyro.x),
-            ("gy", s.gyro.y),
-            ("gz", s.gyro.z),
-            ("mx", 0.0),
-            ("my", 0.0),
-            ("mz", 0.0),
-        ];
-        if let Some(m) = s.mag {
-            fields[7].1 = m.x;
-            fields[8].1 = m.y;
-            fields[9].1 = m.z;
-        }
-        for (field, value) in fields {
-            if !value.is_finite() {
-                return Err(Error::NonFinite {
-                    index: i,
-                    field,
-                    value,
-                });
-            }
-        }
-        if i > 0 {
-            let prev = &samples[i - 1];
-            if s.t <= prev.t {
-                if s == prev {
-                    dups += 1;
-                } else {
-                    return Err(Error::NonIncreasingTime {
-                        index: i,
-                        t_prev: prev.t,
-                        t: s.t,
-                    });
-                }
-            }
-        }
+        let prev = i.checked_sub(1).map(|j| &samples[j]);
+        dups += usize::from(check_sample(i, s, prev)?);
     }
     Ok(dups)
+}
+
+/// Checks sample `index`: every value finite, time after `prev`'s (an exact repeat of `prev`
+/// is tolerated). Returns whether it is such a repeat. Shared by [`validate`] and the online
+/// tracker, so that both refuse the same samples with the same errors.
+pub(crate) fn check_sample(
+    index: usize,
+    s: &ImuSample,
+    prev: Option<&ImuSample>,
+) -> Result<bool, Error> {
+    let m = s.mag.unwrap_or_else(Vector3::zeros);
+    let fields = [
+        ("t", s.t),
+        ("ax", s.acc.x),
+        ("ay", s.acc.y),
+        ("az", s.acc.z),
+        ("gx", s.gyro.x),
+        ("gy", s.gyro.y),
+        ("gz", s.gyro.z),
+        ("mx", m.x),
+        ("my", m.y),
+        ("mz", m.z),
+    ];
+    for (field, value) in fields {
+        if !value.is_finite() {
+            return Err(Error::NonFinite {
+                index,
+                field,
+                value,
+            });
+        }
+    }
+    match prev {
+        Some(p) if s.t <= p.t => {
+            if s == p {
+                Ok(true)
+            } else {
+                Err(Error::NonIncreasingTime {
+                    index,
+                    t_prev: p.t,
+                    t: s.t,
+                })
+            }
+        }
+        _ => Ok(false),
+    }
 }
 
 /// Nominal sample rate (Hz) from the median positive time step.
@@ -261,8 +269,11 @@ pub(crate) fn prepare_from_head(
     })
 }
 
-/// Runs the configured detector and filter over `samples` (validated first).
-pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
+/// Validates and prepares `samples` and runs the configured stance detector over them.
+fn prepare_and_detect(
+    samples: &[ImuSample],
+    cfg: &TrackConfig,
+) -> Result<(Prepared, Vec<bool>), Error> {
     let prep = prepare(samples, cfg)?;
     let mut stance = Vec::with_capacity(samples.len());
     detect::detect(
@@ -272,6 +283,12 @@ pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
         &cfg.detector,
         &mut stance,
     )?;
+    Ok((prep, stance))
+}
+
+/// Runs the configured detector and filter over `samples` (validated first).
+pub fn track(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track, Error> {
+    let (prep, stance) = prepare_and_detect(samples, cfg)?;
     Ok(run(samples, cfg, &prep, stance))
 }
 
@@ -293,15 +310,7 @@ pub fn track_smoothed(samples: &[ImuSample], cfg: &TrackConfig) -> Result<Track,
             crate::smooth::BYTES_PER_SAMPLE
         )));
     }
-    let prep = prepare(samples, cfg)?;
-    let mut stance = Vec::with_capacity(samples.len());
-    detect::detect(
-        samples,
-        prep.rate_hz,
-        prep.gravity,
-        &cfg.detector,
-        &mut stance,
-    )?;
+    let (prep, stance) = prepare_and_detect(samples, cfg)?;
     let log = Vec::with_capacity(samples.len());
     let (mut tr, log) = run_logged(samples, cfg, &prep, stance, Some(log));
     crate::smooth::backward(&log.unwrap_or_default(), ecfg, &mut tr.states);

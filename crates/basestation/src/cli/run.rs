@@ -227,6 +227,19 @@ pub fn run_with(
     })
 }
 
+/// One latency line of the summary (nothing when no pose was timed).
+fn print_latency(what: &str, l: &crate::daemon::live::Latency) {
+    if let (Some(p50), Some(p99), Some(max)) = (l.quantile_s(0.5), l.quantile_s(0.99), l.max_s()) {
+        println!(
+            "  {what}: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
+            p50 * 1e3,
+            p99 * 1e3,
+            max * 1e3,
+            l.count()
+        );
+    }
+}
+
 /// Prints the link part of the summary.
 pub fn print_link_summary(out: &RunOutcome) {
     println!("streams:");
@@ -338,33 +351,14 @@ pub fn print_live_summary(st: &Station) {
         }
         println!("  stream {} device {dev}: {line}", st.receiver_of(*stream));
     }
-    if let (Some(p50), Some(p99), Some(max)) = (
-        st.latency.quantile_s(0.5),
-        st.latency.quantile_s(0.99),
-        st.latency.max_s(),
-    ) {
-        println!(
-            "  processing latency, frame arrival → pose: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
-            p50 * 1e3,
-            p99 * 1e3,
-            max * 1e3,
-            st.latency.count()
-        );
-    }
-    if let (Some(p50), Some(p99), Some(max)) = (
-        st.latency_steady.quantile_s(0.5),
-        st.latency_steady.quantile_s(0.99),
-        st.latency_steady.max_s(),
-    ) {
-        println!(
-            "  after the first {:.0} s: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
-            crate::daemon::station::STEADY_AFTER_S,
-            p50 * 1e3,
-            p99 * 1e3,
-            max * 1e3,
-            st.latency_steady.count()
-        );
-    }
+    print_latency("processing latency, frame arrival → pose", &st.latency);
+    print_latency(
+        &format!(
+            "after the first {:.0} s",
+            crate::daemon::station::STEADY_AFTER_S
+        ),
+        &st.latency_steady,
+    );
     for n in &st.notices {
         println!("  note: {n}");
     }

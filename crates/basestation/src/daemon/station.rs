@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use pipeline::{Event, RecordingBuilder};
-use recording::mcap::{DeviceId, META_RECEIVER_PREFIX, SessionInfo, TempSensor};
+use recording::mcap::{DeviceId, SessionInfo, TempSensor};
 use serde::Serialize;
 
 use super::engine::Sink;
@@ -247,23 +247,6 @@ impl Station {
         }
     }
 
-    /// The timer's ops: link statistics once a second, the recorder's flush timer.
-    fn tick_ops(&mut self, host_time_s: f64) {
-        let ns = self.ns(host_time_s);
-        if self.writer.is_some() {
-            if host_time_s - self.last_stats_s >= 1.0 {
-                self.last_stats_s = host_time_s;
-                self.link.host_time_s = host_time_s;
-                self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
-                self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
-                self.link.recording_dropped = self.recording_dropped();
-                let stats = Box::new(self.link.clone());
-                self.op(Op::Stats { ns, stats });
-            }
-            self.op(Op::Tick(ns));
-        }
-    }
-
     fn ns(&self, host_time_s: f64) -> u64 {
         self.epoch_ns + (host_time_s.max(0.0) * 1e9) as u64
     }
@@ -295,10 +278,7 @@ impl Sink for Station {
             if let Some(label) = self.labels.get(&stream) {
                 meta.insert("source".into(), label.clone());
             }
-            self.op(Op::Metadata {
-                name: format!("{META_RECEIVER_PREFIX}{receiver}"),
-                meta,
-            });
+            self.op(Op::ReceiverInfo { receiver, meta });
         }
         self.op(Op::Raw {
             receiver,
@@ -450,8 +430,21 @@ impl Sink for Station {
         Ok(())
     }
 
+    /// Link statistics once a second and the recorder's flush timer, then a hand-over.
     fn tick(&mut self, host_time_s: f64) -> Result<()> {
-        self.tick_ops(host_time_s);
+        let ns = self.ns(host_time_s);
+        if self.writer.is_some() {
+            if host_time_s - self.last_stats_s >= 1.0 {
+                self.last_stats_s = host_time_s;
+                self.link.host_time_s = host_time_s;
+                self.link.pose_latency_p50_s = self.latency.quantile_s(0.5);
+                self.link.pose_latency_p99_s = self.latency.quantile_s(0.99);
+                self.link.recording_dropped = self.recording_dropped();
+                let stats = Box::new(self.link.clone());
+                self.op(Op::Stats { ns, stats });
+            }
+            self.op(Op::Tick(ns));
+        }
         self.hand_over(true);
         Ok(())
     }

@@ -97,10 +97,10 @@ pub enum Op {
         /// Keys and values.
         meta: BTreeMap<String, String>,
     },
-    /// Any other metadata record (e.g. `receiver/<k>`).
-    Metadata {
-        /// Record name.
-        name: String,
+    /// A receiver's source as metadata.
+    ReceiverInfo {
+        /// Receiver number.
+        receiver: u32,
         /// Keys and values.
         meta: BTreeMap<String, String>,
     },
@@ -312,7 +312,7 @@ fn write(rec: &mut Recorder, op: Op) -> Result<()> {
         }
         Op::Stats { ns, stats } => rec.write_link_stats(ns, &*stats)?,
         Op::DeviceInfo { dev, meta } => rec.write_device_info(dev, meta)?,
-        Op::Metadata { name, meta } => rec.write_metadata(&name, meta)?,
+        Op::ReceiverInfo { receiver, meta } => rec.write_receiver_info(receiver, meta)?,
         Op::Tick(ns) => {
             rec.maybe_flush(ns)?;
         }

@@ -98,6 +98,46 @@ fn put_bytes_u32(buf: &mut Vec<u8>, data: &[u8]) -> io::Result<()> {
     Ok(())
 }
 
+/// Appends one record of `opcode` per item.
+fn records<T>(buf: &mut Vec<u8>, opcode: u8, items: &[T]) -> io::Result<()>
+where
+    T: for<'a> BinWrite<Args<'a> = ()>,
+{
+    for it in items {
+        record(buf, opcode, |b| put(b, it))?;
+    }
+    Ok(())
+}
+
+/// The summary section being built, with the offset of each group of records in it.
+#[derive(Default)]
+struct SummaryBuf {
+    /// File offset of the summary's first byte.
+    start: u64,
+    bytes: Vec<u8>,
+    offsets: Vec<SummaryOffset>,
+}
+
+impl SummaryBuf {
+    /// Appends the group of `opcode` records written by `f` (no offset for an empty group).
+    fn group(
+        &mut self,
+        opcode: u8,
+        f: impl FnOnce(&mut Vec<u8>) -> io::Result<()>,
+    ) -> io::Result<()> {
+        let at = self.bytes.len();
+        f(&mut self.bytes)?;
+        if self.bytes.len() > at {
+            self.offsets.push(SummaryOffset {
+                group_opcode: opcode,
+                group_start: self.start + at as u64,
+                group_length: (self.bytes.len() - at) as u64,
+            });
+        }
+        Ok(())
+    }
+}
+
 fn widen(bounds: &mut Option<(u64, u64)>, t: u64) {
     *bounds = Some(match *bounds {
         None => (t, t),
@@ -355,32 +395,16 @@ impl<W: Write> McapSink<W> {
                 },
             )
         })?;
-        let summary_start = self.pos + self.pending.len() as u64;
-        let mut summary = Vec::new();
-        let mut offsets = Vec::new();
-        let mut group = |summary: &mut Vec<u8>,
-                         opcode: u8,
-                         f: &mut dyn FnMut(&mut Vec<u8>) -> io::Result<()>|
-         -> io::Result<()> {
-            let start = summary.len();
-            f(summary)?;
-            if summary.len() > start {
-                offsets.push(SummaryOffset {
-                    group_opcode: opcode,
-                    group_start: summary_start + start as u64,
-                    group_length: (summary.len() - start) as u64,
-                });
-            }
-            Ok(())
+        let mut summary = SummaryBuf {
+            start: self.pos + self.pending.len() as u64,
+            ..SummaryBuf::default()
         };
-        let schemas = std::mem::take(&mut self.schemas);
-        group(&mut summary, op::SCHEMA, &mut |s| {
-            s.extend_from_slice(&schemas);
+        summary.group(op::SCHEMA, |b| {
+            b.extend_from_slice(&self.schemas);
             Ok(())
         })?;
-        let channels = std::mem::take(&mut self.channels);
-        group(&mut summary, op::CHANNEL, &mut |s| {
-            s.extend_from_slice(&channels);
+        summary.group(op::CHANNEL, |b| {
+            b.extend_from_slice(&self.channels);
             Ok(())
         })?;
         let (start, end) = self.bounds.unwrap_or((0, 0));
@@ -401,43 +425,31 @@ impl<W: Write> McapSink<W> {
                 .map(|(id, n)| (id as u16, *n))
                 .collect(),
         };
-        group(&mut summary, op::STATISTICS, &mut |s| {
-            record(s, op::STATISTICS, |b| put(b, &stats))
+        summary.group(op::STATISTICS, |b| records(b, op::STATISTICS, &[stats]))?;
+        summary.group(op::CHUNK_INDEX, |b| {
+            records(b, op::CHUNK_INDEX, &self.chunk_indexes)
         })?;
-        let chunk_indexes = std::mem::take(&mut self.chunk_indexes);
-        group(&mut summary, op::CHUNK_INDEX, &mut |s| {
-            for ci in &chunk_indexes {
-                record(s, op::CHUNK_INDEX, |b| put(b, ci))?;
-            }
-            Ok(())
+        summary.group(op::METADATA_INDEX, |b| {
+            records(b, op::METADATA_INDEX, &self.metadata_indexes)
         })?;
-        let metadata_indexes = std::mem::take(&mut self.metadata_indexes);
-        group(&mut summary, op::METADATA_INDEX, &mut |s| {
-            for mi in &metadata_indexes {
-                record(s, op::METADATA_INDEX, |b| put(b, mi))?;
-            }
-            Ok(())
-        })?;
-        let summary_offset_start = summary_start + summary.len() as u64;
-        for o in &offsets {
-            record(&mut summary, op::SUMMARY_OFFSET, |b| put(b, o))?;
-        }
-        // The footer's CRC covers the summary through the footer's own offset fields.
-        let mut tail = Vec::with_capacity(29);
-        tail.push(op::FOOTER);
-        tail.extend_from_slice(&20u64.to_le_bytes());
-        tail.extend_from_slice(&summary_start.to_le_bytes());
-        tail.extend_from_slice(&summary_offset_start.to_le_bytes());
-        let mut h = crc32fast::Hasher::new();
-        h.update(&summary);
-        h.update(&tail);
-        let footer = Footer {
-            summary_start,
+        let summary_offset_start = summary.start + summary.bytes.len() as u64;
+        records(&mut summary.bytes, op::SUMMARY_OFFSET, &summary.offsets)?;
+        // The footer's CRC covers the summary through the footer's own offset fields: the
+        // footer is laid out with a zero CRC, which is then patched in.
+        let mut footer = Vec::with_capacity(29);
+        let fields = Footer {
+            summary_start: summary.start,
             summary_offset_start,
-            summary_crc: h.finalize(),
+            summary_crc: 0,
         };
-        self.pending.extend_from_slice(&summary);
-        record(&mut self.pending, op::FOOTER, |b| put(b, &footer))?;
+        record(&mut footer, op::FOOTER, |b| put(b, &fields))?;
+        let crc_at = footer.len() - 4;
+        let mut h = crc32fast::Hasher::new();
+        h.update(&summary.bytes);
+        h.update(&footer[..crc_at]);
+        footer[crc_at..].copy_from_slice(&h.finalize().to_le_bytes());
+        self.pending.extend_from_slice(&summary.bytes);
+        self.pending.extend_from_slice(&footer);
         self.pending.extend_from_slice(MAGIC);
         self.out.write_all(&self.pending)?;
         self.pending.clear();

@@ -13,8 +13,8 @@ use serde::Serialize;
 use super::ros2::{self, MsgType};
 use super::sink::McapSink;
 use super::{
-    DeviceId, Error, META_CALIBRATION, META_DEVICE_PREFIX, META_SESSION, RAW_ENCODING, Result,
-    TOPIC_LINK_STATS, device_topic, raw_topic,
+    DeviceId, Error, META_CALIBRATION, META_DEVICE_PREFIX, META_RECEIVER_PREFIX, META_SESSION,
+    RAW_ENCODING, Result, TOPIC_LINK_STATS, device_topic, raw_topic,
 };
 
 /// Settings of a [`Recorder`].
@@ -505,6 +505,15 @@ impl<W: Write> Recorder<W> {
     ) -> Result<()> {
         let d = device.into();
         self.write_metadata(&format!("{META_DEVICE_PREFIX}{d}"), metadata)
+    }
+
+    /// Writes the `receiver/<k>` metadata record (`source`: where its bytes come from, …).
+    pub fn write_receiver_info(
+        &mut self,
+        receiver: u32,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<()> {
+        self.write_metadata(&format!("{META_RECEIVER_PREFIX}{receiver}"), metadata)
     }
 
     /// Writes the `calibration` metadata record: the TOML text applied, and where it came from.
