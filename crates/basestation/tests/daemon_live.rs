@@ -251,3 +251,33 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
         .unwrap();
     assert!(fixed.exists(), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_disk_that_fails_only_at_the_end_still_reports_the_recording_stopped_early() {
+    // A one-second run fits in the first chunk, so nothing reaches /dev/full until the
+    // recording is finished: the failure comes after every hand-over succeeded.
+    let out = bin()
+        .args([
+            "run",
+            "--source",
+            "sim:static,duration_s=1",
+            "--record",
+            "/dev/full",
+        ])
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("STOPPED EARLY"), "{stdout}");
+    assert!(stdout.contains("No space left on device"), "{stdout}");
+    // The cause is said once, not once per level of the error chain.
+    assert_eq!(
+        stdout.matches("I/O error from writing").count(),
+        1,
+        "{stdout}"
+    );
+}

@@ -222,13 +222,19 @@ impl Writer {
         }
     }
 
-    /// Sends what is left, closes the queue and waits for the file to be finished.
+    /// Sends what is left, closes the queue and waits for the file to be finished. A failure
+    /// is also kept in [`Writer::failed`]: the recording thread may meet the full disk only
+    /// while writing the last batches (or the final chunk), after every hand-over succeeded.
     pub fn finish(&mut self) -> Result<RecorderStats> {
         if let Some(msg) = self.hand_over(true) {
             return Err(anyhow!(msg));
         }
         self.tx = None;
-        self.join()
+        let res = self.join();
+        if let Err(e) = &res {
+            self.failed = Some(format!("{e:#}"));
+        }
+        res
     }
 }
 

@@ -450,9 +450,9 @@ pub fn recover(input: &Path, output: &Path, opts: &RecorderOptions) -> Result<Re
         path: output.to_path_buf(),
         source,
     })?;
-    let werr = |source| Error::Write {
+    let werr = |error| Error::Write {
         path: output.to_path_buf(),
-        source,
+        error,
     };
     let mut w = WriteOptions::new()
         .compression(Some(Compression::Zstd))

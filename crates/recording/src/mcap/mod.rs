@@ -112,6 +112,18 @@ impl std::fmt::Display for DeviceId {
 /// input; our writer's chunks are [`RecorderOptions::default`]'s 1 MiB.
 pub const RECORD_LIMIT: u64 = 128 << 20;
 
+/// `e` and its causes, joined by ": ".
+fn cause_chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        out.push_str(": ");
+        out.push_str(&c.to_string());
+        cur = c.source();
+    }
+    out
+}
+
 /// What went wrong with an MCAP recording.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -125,12 +137,15 @@ pub enum Error {
         source: std::io::Error,
     },
     /// The `mcap` writer reported an error (write failures included).
-    #[error("{}: MCAP write failed: {source}", path.display())]
+    ///
+    /// The message carries the writer's whole cause chain (down to the OS error); it is not
+    /// exposed as `source` as well, or `{:#}` would print the chain twice.
+    #[error("{}: MCAP write failed: {}", path.display(), cause_chain(error))]
     Write {
         /// The file.
         path: PathBuf,
         /// The writer's error.
-        source: mcap::McapError,
+        error: mcap::McapError,
     },
     /// The file is not MCAP at all (no magic), so nothing can be read from it.
     #[error("{}: not an MCAP file: {what}", path.display())]

@@ -185,7 +185,7 @@ impl<W: Write> Recorder<W> {
         let path = name.to_path_buf();
         let wrap = |e| Error::Write {
             path: path.clone(),
-            source: mcap::McapError::Io(e),
+            error: mcap::McapError::Io(e),
         };
         let library = format!(
             "microimu-recording/{} (own chunk writer; read with {})",
@@ -248,7 +248,7 @@ impl<W: Write> Recorder<W> {
     fn err(&self, source: std::io::Error) -> Error {
         Error::Write {
             path: self.path.clone(),
-            source: mcap::McapError::Io(source),
+            error: mcap::McapError::Io(source),
         }
     }
 
