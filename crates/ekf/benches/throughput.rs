@@ -5,7 +5,8 @@
 //! smoother. The `daemon` group is the daemon's tracking load: the same trial relabelled to
 //! 640 Hz, pushed 4 samples (one radio packet) at a time through one tracker, or round-robin
 //! through 1000 trackers (one per device, as the daemon at its load goal), where each
-//! tracker's state has left the cache by its next packet.
+//! tracker's state has left the cache by its next packet, without and with the daemon's
+//! prefetch of the next trackers.
 //!
 //! `cargo bench -p ekf --bench throughput -- --warm-up-time 1 --measurement-time 3`
 
@@ -105,7 +106,9 @@ fn bench_daemon(c: &mut Criterion) {
     let cfg = TrackConfig::default();
     let mut g = c.benchmark_group("daemon");
     g.sample_size(10);
-    for devices in [1usize, 1000] {
+    // `prefetched`: as the daemon does, the next device's tracker is prefetched (and the one
+    // after's head) while the current device's packet is pushed.
+    for (devices, prefetched) in [(1usize, false), (1000, false), (1000, true)] {
         // Warm trackers (past their alignment and look-ahead), then one second of 640 Hz for
         // every device, packet by packet, devices interleaved.
         let mut trk: Vec<_> = (0..devices)
@@ -118,7 +121,12 @@ fn bench_daemon(c: &mut Criterion) {
         }
         let mut next = 640;
         g.throughput(Throughput::Elements((devices * 640) as u64));
-        g.bench_function(format!("online_640hz_{devices}_devices"), |b| {
+        let name = if prefetched {
+            format!("online_640hz_{devices}_devices_prefetched")
+        } else {
+            format!("online_640hz_{devices}_devices")
+        };
+        g.bench_function(name, |b| {
             b.iter(|| {
                 let mut stance = 0usize;
                 for _ in 0..160 {
@@ -132,9 +140,17 @@ fn bench_daemon(c: &mut Criterion) {
                         }
                         next = 640;
                     }
-                    for t in trk.iter_mut() {
+                    for i in 0..trk.len() {
+                        if prefetched {
+                            if let Some(t) = trk.get(i + 2) {
+                                t.prefetch_head();
+                            }
+                            if let Some(t) = trk.get(i + 1) {
+                                t.prefetch();
+                            }
+                        }
                         for s in &imu[next..next + 4] {
-                            if let Some(st) = t.push_sample(black_box(s)).unwrap() {
+                            if let Some(st) = trk[i].push_sample(black_box(s)).unwrap() {
                                 stance += usize::from(st.stance);
                             }
                         }

@@ -254,6 +254,16 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 impl Eskf {
+    /// Prefetch hint for the whole filter state (see `OnlineTracker::prefetch`).
+    pub(crate) fn prefetch(&self) {
+        crate::prefetch::line(&self.pos);
+        crate::prefetch::line(&self.gyro_bias);
+        crate::prefetch::slice(self.cov.as_slice());
+        crate::prefetch::line(&self.gravity_n);
+        crate::prefetch::line(&self.cfg);
+        crate::prefetch::line(&self.mag_ref);
+    }
+
     /// Filter at the origin, at rest, with attitude `q_nb` and local gravity `gravity` (m/s²).
     pub fn new(q_nb: UnitQuaternion<f64>, gravity: f64, cfg: EskfConfig) -> Self {
         let mut d = Err15::zeros();

@@ -26,6 +26,7 @@ pub mod mag;
 pub mod metrics;
 pub mod online;
 pub mod paper;
+mod prefetch;
 pub mod smooth;
 pub mod track;
 mod types;

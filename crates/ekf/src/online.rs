@@ -52,15 +52,21 @@ struct DetectorState {
     stat: Stat,
     /// Statistic window (samples).
     w: usize,
-    /// Ring of (statistic, log statistic) for sample indices `n_t - ring.len() .. n_t`; its
-    /// length is a power of two so that indexing is a mask, not a division.
-    ring: Vec<(f64, f64)>,
+    /// Ring of the statistic for sample indices `n_t - ring.len() .. n_t`; its length is a
+    /// power of two so that indexing is a mask, not a division.
+    ring: Vec<f64>,
     /// Statistic computed for samples `0..n_t`.
     n_t: usize,
     /// Indices `0..n_pushed` have entered the deques.
     n_pushed: usize,
     lo: VecDeque<usize>,
     hi: VecDeque<usize>,
+    /// SHOE window sums, slid from one sample's window to the next.
+    slider: stats::ShoeSlider,
+    /// (sample index, log statistic) of the last quietest and busiest samples: the extremes
+    /// stay the same for many samples, so their logarithms are taken once.
+    ln_lo: (usize, f64),
+    ln_hi: (usize, f64),
 }
 
 /// Per-sample zero-velocity-aided tracker; see the [module docs](self).
@@ -72,6 +78,10 @@ pub struct OnlineTracker {
     /// Sample i is stored at `i & mask` (the ring's length is a power of two).
     mask: usize,
     buf: Vec<ImuSample>,
+    /// Copies of the last sample in and the last one processed: with a thousand devices their
+    /// ring slots have left the cache by the next packet, these travel with the struct.
+    last_in: ImuSample,
+    last_out: ImuSample,
     n_in: usize,
     n_out: usize,
     duplicates: usize,
@@ -149,8 +159,11 @@ impl OnlineTracker {
             _ => (half + w - w / 2 - 1).max(w - 1),
         };
         let latency = look.max(n_align - 1);
-        // The ring must hold the alignment window and the delayed sample's look-ahead.
-        let cap = (latency + w + 2).max(n_align).next_power_of_two();
+        // The ring must hold the alignment window and the delayed sample's look-ahead, and the
+        // SHOE sums may be recomputed from up to REFRESH − 1 samples before a window's start.
+        let cap = (latency + w + 2 + stats::REFRESH)
+            .max(n_align)
+            .next_power_of_two();
         let ring_len = (2 * half + 4).next_power_of_two();
         let zero = ImuSample::new(0.0, Vector3::zeros(), Vector3::zeros());
         Ok(Self {
@@ -160,6 +173,8 @@ impl OnlineTracker {
             latency,
             mask: cap - 1,
             buf: vec![zero; cap],
+            last_in: zero,
+            last_out: zero,
             n_in: 0,
             n_out: 0,
             duplicates: 0,
@@ -168,17 +183,79 @@ impl OnlineTracker {
                 rule,
                 stat,
                 w,
-                ring: vec![(0.0, 0.0); ring_len],
+                ring: vec![0.0; ring_len],
                 n_t: 0,
                 n_pushed: 0,
                 lo: VecDeque::with_capacity(ring_len),
                 hi: VecDeque::with_capacity(ring_len),
+                slider: stats::ShoeSlider::default(),
+                ln_lo: (usize::MAX, 0.0),
+                ln_hi: (usize::MAX, 0.0),
             },
             runner: None,
             gravity: 0.0,
             failed: None,
             finished: false,
         })
+    }
+
+    /// Hints the CPU to fetch what the next few [`push`](Self::push) calls will touch: the
+    /// filter state and covariance, and the ring slots of the samples that come in, go out and
+    /// leave the detector window. It changes nothing else.
+    ///
+    /// For a caller that interleaves many trackers: call it for the tracker whose samples come
+    /// next while the current ones are pushed, and [`prefetch_head`](Self::prefetch_head) for
+    /// the one after. With a thousand devices each tracker's state has left the cache by its
+    /// next packet; fetched ahead, it arrives while other work is done instead of stalling each
+    /// push on a dozen cache misses.
+    pub fn prefetch(&self) {
+        use crate::prefetch::line;
+        let half_w = self.det.w / 2;
+        let leaving = self.det.n_t.saturating_sub(half_w + 1);
+        for first in [self.n_in, self.n_out, leaving] {
+            for j in first..first + 4 {
+                let s = &self.buf[j & self.mask];
+                line(&s.t);
+                line(&s.mag);
+            }
+        }
+        let rmask = self.det.ring.len() - 1;
+        line(&self.det.ring[self.n_out & rmask]);
+        line(&self.det.ring[self.det.n_t & rmask]);
+        for dq in [&self.det.lo, &self.det.hi] {
+            if let (Some(f), Some(b)) = (dq.front(), dq.back()) {
+                line(f);
+                line(b);
+            }
+        }
+        if let Some(r) = &self.runner {
+            r.prefetch();
+        }
+    }
+
+    /// Hints the CPU to fetch the tracker's own fields (counters, detector state, the filter's
+    /// handle): the first of two prefetch stages, as [`prefetch`](Self::prefetch) reads them to
+    /// find the rest.
+    pub fn prefetch_head(&self) {
+        use crate::prefetch::line;
+        line(&self.n_in);
+        line(&self.n_out);
+        line(&self.mask);
+        line(&self.buf);
+        line(&self.last_in);
+        line(&self.last_in.mag);
+        line(&self.last_out);
+        line(&self.last_out.mag);
+        line(&self.det.rule);
+        line(&self.det.n_t);
+        line(&self.det.ring);
+        line(&self.det.lo);
+        line(&self.det.hi);
+        line(&self.det.slider);
+        line(&self.det.ln_hi);
+        line(&self.runner);
+        line(&self.failed);
+        line(&self.finished);
     }
 
     /// Delay (samples) between a sample's arrival and the return of its state.
@@ -260,6 +337,7 @@ impl OnlineTracker {
         self.check(s)?;
         let i = self.n_in & self.mask;
         self.buf[i] = *s;
+        self.last_in = *s;
         self.n_in += 1;
         if self.runner.is_none() && self.n_in >= self.n_align {
             self.init()?;
@@ -291,7 +369,7 @@ impl OnlineTracker {
 
     fn check(&mut self, s: &ImuSample) -> Result<(), Error> {
         let index = self.n_in;
-        let prev = index.checked_sub(1).map(|j| self.sample(j));
+        let prev = index.checked_sub(1).map(|_| self.last_in);
         self.duplicates += usize::from(track::check_sample(index, s, prev.as_ref())?);
         Ok(())
     }
@@ -320,12 +398,7 @@ impl OnlineTracker {
     /// Samples `start .. start + len`, in one or two slices.
     fn window(&self, start: usize, len: usize) -> stats::Win<'_> {
         debug_assert!(start + self.buf.len() >= self.n_in && start + len <= self.n_in);
-        let s = start & self.mask;
-        let first = len.min(self.buf.len() - s);
-        stats::Win {
-            a: &self.buf[s..s + first],
-            b: &self.buf[..len - first],
-        }
+        ring_window(&self.buf, start, len)
     }
 
     /// Runs the filter over the next sample; `n_final` = total sample count once known.
@@ -333,7 +406,8 @@ impl OnlineTracker {
         let k = self.n_out;
         let stance = self.stance_of(k, n_final);
         let s = self.sample(k);
-        let prev = k.checked_sub(1).map(|j| self.sample(j));
+        let prev = k.checked_sub(1).map(|_| self.last_out);
+        self.last_out = s;
         self.n_out += 1;
         self.stance_count += usize::from(stance);
         match self.runner.as_mut() {
@@ -354,7 +428,7 @@ impl OnlineTracker {
             Rule::GyroNorm(th) => self.sample(k).gyro.norm() < th,
             Rule::Fixed(th) => {
                 self.ensure_stat(k, n_final);
-                self.stat_at(k).0 < th
+                self.stat_at(k) < th
             }
             Rule::Adaptive { bounds, half } => {
                 let j_hi = match n_final {
@@ -364,9 +438,11 @@ impl OnlineTracker {
                 self.ensure_stat(j_hi, n_final);
                 while self.det.n_pushed <= j_hi {
                     let j = self.det.n_pushed;
-                    let v = self.stat_at(j).1;
+                    // The extremes of the statistic itself: the logarithm is monotone, so the
+                    // log of the quietest is the quietest log the batch detector takes.
+                    let v = self.stat_at(j);
                     while let Some(&b) = self.det.lo.back() {
-                        if v <= self.stat_at(b).1 {
+                        if v <= self.stat_at(b) {
                             self.det.lo.pop_back();
                         } else {
                             break;
@@ -374,7 +450,7 @@ impl OnlineTracker {
                     }
                     self.det.lo.push_back(j);
                     while let Some(&b) = self.det.hi.back() {
-                        if v >= self.stat_at(b).1 {
+                        if v >= self.stat_at(b) {
                             self.det.hi.pop_back();
                         } else {
                             break;
@@ -395,13 +471,19 @@ impl OnlineTracker {
                 let (Some(&l), Some(&h)) = (self.det.lo.front(), self.det.hi.front()) else {
                     return false;
                 };
-                let th = adaptive::threshold_between(self.stat_at(l).1, self.stat_at(h).1, &bounds);
-                self.stat_at(k).0 < th
+                if self.det.ln_lo.0 != l {
+                    self.det.ln_lo = (l, adaptive::log_stat(self.stat_at(l)));
+                }
+                if self.det.ln_hi.0 != h {
+                    self.det.ln_hi = (h, adaptive::log_stat(self.stat_at(h)));
+                }
+                let th = adaptive::threshold_between(self.det.ln_lo.1, self.det.ln_hi.1, &bounds);
+                self.stat_at(k) < th
             }
         }
     }
 
-    fn stat_at(&self, j: usize) -> (f64, f64) {
+    fn stat_at(&self, j: usize) -> f64 {
         self.det.ring[j & (self.det.ring.len() - 1)]
     }
 
@@ -439,15 +521,32 @@ impl OnlineTracker {
                 }
                 None => (j.saturating_sub(self.det.w / 2), self.det.w),
             };
-            let win = self.window(start, w);
             let v = match self.det.stat {
-                Stat::Shoe { ia, ig } => stats::shoe_window(win, self.gravity, ia, ig),
-                Stat::Are => stats::are_window(win),
-                Stat::Mv => stats::mv_window(win),
+                Stat::Shoe { ia, ig } => {
+                    let buf = &self.buf;
+                    debug_assert!(start + buf.len() >= self.n_in + stats::REFRESH);
+                    self.det
+                        .slider
+                        .sums(start, w, |a, len| ring_window(buf, a, len))
+                        .statistic(w, self.gravity, ia, ig)
+                }
+                Stat::Are => stats::are_window(self.window(start, w)),
+                Stat::Mv => stats::mv_window(self.window(start, w)),
             };
             let mask = self.det.ring.len() - 1;
-            self.det.ring[j & mask] = (v, adaptive::log_stat(v));
+            self.det.ring[j & mask] = v;
             self.det.n_t += 1;
         }
+    }
+}
+
+/// Samples `start .. start + len` of a power-of-two ring holding sample i at `i mod len`, in
+/// one or two slices.
+fn ring_window(buf: &[ImuSample], start: usize, len: usize) -> stats::Win<'_> {
+    let s = start & (buf.len() - 1);
+    let first = len.min(buf.len() - s);
+    stats::Win {
+        a: &buf[s..s + first],
+        b: &buf[..len - first],
     }
 }

@@ -77,6 +77,14 @@ pub struct PaperFilter {
 }
 
 impl PaperFilter {
+    /// Prefetch hint for the whole filter state (see `OnlineTracker::prefetch`).
+    pub(crate) fn prefetch(&self) {
+        crate::prefetch::line(&self.pos);
+        crate::prefetch::slice(self.cov.as_slice());
+        crate::prefetch::line(&self.cfg);
+        crate::prefetch::line(&self.mag_ref);
+    }
+
     /// Filter at the origin, at rest, with attitude `q_nb` and local gravity `gravity` (m/s²).
     pub fn new(q_nb: UnitQuaternion<f64>, gravity: f64, cfg: PaperConfig) -> Self {
         let mut d = SVector::<f64, 6>::zeros();

@@ -409,6 +409,16 @@ pub(crate) struct Runner {
 }
 
 impl Runner {
+    /// Prefetch hint for the runner and its filter (see `OnlineTracker::prefetch`).
+    pub(crate) fn prefetch(&self) {
+        crate::prefetch::line(&self.max_step);
+        crate::prefetch::line(&self.last);
+        match &self.step {
+            Stepper::Paper(p) => p.prefetch(),
+            Stepper::Eskf(e) => e.prefetch(),
+        }
+    }
+
     pub(crate) fn new(cfg: &TrackConfig, prep: &Prepared) -> Self {
         Self {
             step: Stepper::new(&cfg.filter, prep.q0, prep.gravity, prep.mag_ref),

@@ -26,6 +26,11 @@ pub trait Sink {
     }
     /// One decoded event of `stream`.
     fn event(&mut self, stream: StreamId, host_time_s: f64, ev: &Event) -> Result<()>;
+    /// The decoded events of one input, in order (a sink that looks ahead overrides this).
+    fn events(&mut self, stream: StreamId, host_time_s: f64, evs: &[Event]) -> Result<()> {
+        evs.iter()
+            .try_for_each(|ev| self.event(stream, host_time_s, ev))
+    }
     /// Called after each input's events: hand what was produced on (batching point).
     fn end_of_input(&mut self) -> Result<()> {
         Ok(())
@@ -122,9 +127,7 @@ impl<S: Sink> Engine<S> {
                 st.pipeline
                     .push(&data, host_time_s, &mut |e| events.push(e));
                 self.each_sink(|s| s.raw(stream, host_time_s, &data));
-                for ev in &events {
-                    self.each_sink(|s| s.event(stream, host_time_s, ev));
-                }
+                self.each_sink(|s| s.events(stream, host_time_s, &events));
                 self.events = events;
                 self.tick(host_time_s);
                 self.each_sink(|s| s.end_of_input());

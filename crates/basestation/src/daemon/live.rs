@@ -207,36 +207,53 @@ impl DeviceLive {
 /// Key of a device's live state: (stream, radio address).
 pub type LiveKey = (super::feed::StreamId, u8);
 
-/// The live states of all devices, in key order, with the last one looked up cached: a
-/// packet's four samples (and its auxiliary reading) come one after another, so three of four
-/// lookups at a thousand devices skip the map.
+/// The live states of all devices, iterated in key order.
+///
+/// Looked up per sample through a table per stream indexed by device address: one small hot
+/// table instead of a B-tree walk whose nodes, at a thousand devices, have left the cache
+/// between two packets of the same device.
 #[derive(Default)]
 pub struct LiveDevices {
     index: std::collections::BTreeMap<LiveKey, usize>,
     states: Vec<DeviceLive>,
-    last: Option<(LiveKey, usize)>,
+    /// Per stream: the index into `states` of each address ([`NO_STATE`] if none yet).
+    slots: Vec<(super::feed::StreamId, Box<[u32; 256]>)>,
 }
 
+const NO_STATE: u32 = u32::MAX;
+
 impl LiveDevices {
+    fn slot(&self, key: &LiveKey) -> Option<usize> {
+        let (_, table) = self.slots.iter().find(|(s, _)| *s == key.0)?;
+        let i = table[usize::from(key.1)];
+        (i != NO_STATE).then_some(i as usize)
+    }
+
     /// The state of `key`, created by `make` on first use.
     pub fn get_or_try_insert(
         &mut self,
         key: LiveKey,
         make: impl FnOnce() -> Result<DeviceLive>,
     ) -> Result<&mut DeviceLive> {
-        let i = match self.last {
-            Some((k, i)) if k == key => i,
-            _ => {
-                let i = match self.index.get(&key) {
-                    Some(&i) => i,
+        let i = match self.slot(&key) {
+            Some(i) => i,
+            None => {
+                let i = self.states.len();
+                let slot = u32::try_from(i)
+                    .ok()
+                    .filter(|&s| s != NO_STATE)
+                    .ok_or_else(|| anyhow::anyhow!("too many devices"))?;
+                self.states.push(make()?);
+                self.index.insert(key, i);
+                let table = match self.slots.iter_mut().position(|(s, _)| *s == key.0) {
+                    Some(p) => &mut self.slots[p].1,
                     None => {
-                        self.states.push(make()?);
-                        let i = self.states.len() - 1;
-                        self.index.insert(key, i);
-                        i
+                        self.slots.push((key.0, Box::new([NO_STATE; 256])));
+                        let last = self.slots.len() - 1;
+                        &mut self.slots[last].1
                     }
                 };
-                self.last = Some((key, i));
+                table[usize::from(key.1)] = slot;
                 i
             }
         };
@@ -245,8 +262,24 @@ impl LiveDevices {
 
     /// The state of `key`, if it exists.
     pub fn get_mut(&mut self, key: &LiveKey) -> Option<&mut DeviceLive> {
-        let i = *self.index.get(key)?;
+        let i = self.slot(key)?;
         self.states.get_mut(i)
+    }
+
+    /// Prefetch hints for the device whose samples come next (`next`) and the one after
+    /// (`after`): see [`ekf::track::OnlineTracker::prefetch`]. No effect on any result.
+    pub fn prefetch(&self, next: Option<&LiveKey>, after: Option<&LiveKey>) {
+        let tracker = |k: Option<&LiveKey>| {
+            k.and_then(|k| self.slot(k))
+                .and_then(|i| self.states.get(i))
+                .and_then(|d| d.tracker.as_ref())
+        };
+        if let Some(t) = tracker(after) {
+            t.prefetch_head();
+        }
+        if let Some(t) = tracker(next) {
+            t.prefetch();
+        }
     }
 
     /// Whether no device has live state.

@@ -293,6 +293,30 @@ impl Sink for Station {
         Ok(())
     }
 
+    /// Events in order; when tracking, at each change of device the trackers of the next two
+    /// devices in the input are prefetched (at a thousand devices each tracker's state has
+    /// left the cache by its next packet, and fetching it ahead overlaps the misses with the
+    /// current device's work: BENCHMARKS.md, tracker prefetch).
+    fn events(&mut self, stream: StreamId, host_time_s: f64, evs: &[Event]) -> Result<()> {
+        let tracking = self.live_opts.track.is_some();
+        let mut current = None;
+        for (i, ev) in evs.iter().enumerate() {
+            if tracking
+                && let Event::Imu(s) = ev
+                && current != Some(s.device)
+            {
+                current = Some(s.device);
+                let (next, after) = next_two_devices(&evs[i..], s.device);
+                self.live.prefetch(
+                    next.map(|d| (stream, d)).as_ref(),
+                    after.map(|d| (stream, d)).as_ref(),
+                );
+            }
+            self.event(stream, host_time_s, ev)?;
+        }
+        Ok(())
+    }
+
     fn event(&mut self, stream: StreamId, host_time_s: f64, ev: &Event) -> Result<()> {
         let ns = self.ns(host_time_s);
         match ev {
@@ -494,4 +518,16 @@ impl Sink for Station {
         }
         Ok(())
     }
+}
+
+/// The devices of the next two runs of IMU samples after the run of `current` that `evs`
+/// starts with (looking at most 64 events ahead).
+fn next_two_devices(evs: &[Event], current: u8) -> (Option<u8>, Option<u8>) {
+    let mut devices = evs.iter().take(64).filter_map(|e| match e {
+        Event::Imu(s) => Some(s.device),
+        _ => None,
+    });
+    let next = devices.find(|&d| d != current);
+    let after = next.and_then(|n| devices.find(|&d| d != n));
+    (next, after)
 }

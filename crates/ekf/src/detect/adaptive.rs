@@ -101,14 +101,17 @@ fn sliding_extreme(v: &[f64], half: usize, min: bool) -> Vec<f64> {
 
 /// The per-sample adaptive threshold (SHOE scale) for a statistic sequence `shoe`.
 pub fn adaptive_threshold(shoe: &[f64], rate_hz: f64, cfg: &AdaptiveConfig) -> Vec<f64> {
-    let log: Vec<f64> = shoe.iter().map(|&t| log_stat(t)).collect();
+    // The extremes of the statistic, then their logs: the log is monotone, so these are the
+    // extremes of the log statistic. The online tracker takes them the same way (it caches the
+    // logs of the current extremes instead of keeping a log per sample), so both agree bit for
+    // bit by construction.
     let half = span_half(rate_hz, cfg);
-    let lo = sliding_extreme(&log, half, true);
-    let hi = sliding_extreme(&log, half, false);
+    let lo = sliding_extreme(shoe, half, true);
+    let hi = sliding_extreme(shoe, half, false);
     let bounds = LogBounds::of(cfg);
     lo.iter()
         .zip(&hi)
-        .map(|(&l, &h)| threshold_between(l, h, &bounds))
+        .map(|(&l, &h)| threshold_between(log_stat(l), log_stat(h), &bounds))
         .collect()
 }
 

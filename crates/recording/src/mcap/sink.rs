@@ -218,8 +218,11 @@ impl<W: Write> McapSink<W> {
         message_encoding: &str,
         metadata: &std::collections::BTreeMap<String, String>,
     ) -> io::Result<u16> {
+        // u16::MAX stays free: the recorder's channel tables use it for "none".
         let id = u16::try_from(self.channel_counts.len())
-            .map_err(|_| io::Error::other("more than 65536 channels"))?;
+            .ok()
+            .filter(|&id| id != u16::MAX)
+            .ok_or_else(|| io::Error::other("more than 65535 channels"))?;
         let channel = ChannelRecord {
             id,
             schema_id,

@@ -115,7 +115,23 @@ enum Kind {
     Pose,
 }
 
+/// Marks a device channel not added yet (the sink numbers channels from 0 and never hands out
+/// this one).
+const NO_CHANNEL: u16 = u16::MAX;
+
 impl Kind {
+    const COUNT: usize = 5;
+
+    fn index(self) -> usize {
+        match self {
+            Kind::Imu => 0,
+            Kind::Mag => 1,
+            Kind::Temp(TempSensor::Mcu) => 2,
+            Kind::Temp(TempSensor::Gyro) => 3,
+            Kind::Pose => 4,
+        }
+    }
+
     fn leaf(self) -> &'static str {
         match self {
             Kind::Imu => "imu",
@@ -160,9 +176,10 @@ pub struct Recorder<W: Write = BufWriter<File>> {
     stats_channel: Option<u16>,
     stats_sequence: u32,
     schemas: BTreeMap<&'static str, u16>,
-    channels: BTreeMap<(DeviceId, Kind), u16>,
-    /// The channel looked up last: a packet's samples come one after another.
-    last_channel: Option<((DeviceId, Kind), u16)>,
+    /// Per receiver, the channel id of every (address, kind) ([`NO_CHANNEL`] until added): a
+    /// live recording alternates samples and poses of up to a thousand devices, and a table
+    /// lookup per message stays in the cache where a map's did not.
+    channels: Vec<(u32, Box<[[u16; Kind::COUNT]; 256]>)>,
     buf: Vec<u8>,
     last_flush_ns: Option<u64>,
     stats: RecorderStats,
@@ -211,8 +228,7 @@ impl<W: Write> Recorder<W> {
             stats_channel: None,
             stats_sequence: 0,
             schemas: BTreeMap::new(),
-            channels: BTreeMap::new(),
-            last_channel: None,
+            channels: Vec::new(),
             buf: Vec::with_capacity(512),
             last_flush_ns: None,
             stats: RecorderStats::default(),
@@ -332,12 +348,21 @@ impl<W: Write> Recorder<W> {
     }
 
     fn device_channel(&mut self, device: DeviceId, kind: Kind) -> Result<u16> {
-        match self.last_channel {
-            Some((k, id)) if k == (device, kind) => return Ok(id),
-            _ => {}
-        }
-        if let Some(&id) = self.channels.get(&(device, kind)) {
-            self.last_channel = Some(((device, kind), id));
+        let (a, k) = (usize::from(device.address), kind.index());
+        let table = match self
+            .channels
+            .iter()
+            .position(|(r, _)| *r == device.receiver)
+        {
+            Some(p) => p,
+            None => {
+                self.channels
+                    .push((device.receiver, Box::new([[NO_CHANNEL; Kind::COUNT]; 256])));
+                self.channels.len() - 1
+            }
+        };
+        let id = self.channels[table].1[a][k];
+        if id != NO_CHANNEL {
             return Ok(id);
         }
         let t = kind.msg_type();
@@ -359,7 +384,7 @@ impl<W: Write> Recorder<W> {
         ]);
         let res = self.writer()?.add_channel(schema_id, &topic, "cdr", &meta);
         let id = res.map_err(|e| self.err(e))?;
-        self.channels.insert((device, kind), id);
+        self.channels[table].1[a][k] = id;
         Ok(id)
     }
 
