@@ -4,7 +4,8 @@
 #
 #   benches/daemon_load.sh [N ...]        (default: 50 100 200 400 600 800 1000)
 #
-# Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder,
+# Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder, BIN=path
+# to run another build of the daemon (to compare builds on the same host),
 # SYNC=1 to have all devices send in the same instant (default: their packet phases spread over
 # the 6.25 ms packet period, as independent devices' are; see the generator's docs),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
@@ -31,7 +32,7 @@ CORE=${CORE:-0}
 DETECTOR=${DETECTOR:-adaptive}
 cargo build --release --locked -p basestation --bin basestation --example loadgen >&2
 TARGET=${CARGO_TARGET_DIR:-target}
-BIN=$TARGET/release/basestation
+BIN=${BIN:-$TARGET/release/basestation}
 GEN=$TARGET/release/examples/loadgen
 CAL=crates/basestation/tests/data/model_calibration.toml
 WORK=$(mktemp -d)
