@@ -14,14 +14,18 @@ fn calibration() -> PathBuf {
 }
 
 fn ok(cmd: &mut Command) -> String {
+    ok_with_stderr(cmd).0
+}
+
+/// Runs `cmd`, asserts that it succeeded, returns (stdout, stderr).
+fn ok_with_stderr(cmd: &mut Command) -> (String, String) {
     let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{cmd:?}\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
     );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+    assert!(out.status.success(), "{cmd:?}\n{stdout}\n{stderr}");
+    (stdout, stderr)
 }
 
 /// Rows of a CSV file (comment lines skipped), header first.
@@ -216,19 +220,14 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
     // the write fails with EFBIG as on a full disk); the walk needs about 2.5 MB.
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("full.mcap");
-    let out = Command::new("sh")
-        .arg("-c")
-        .arg(r#"trap '' XFSZ; ulimit -f 512; exec "$0" "$@""#)
-        .arg(env!("CARGO_BIN_EXE_basestation"))
-        .args(["run", "--track", "--source", "sim:walk", "--record"])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
+    let (stdout, stderr) = ok_with_stderr(
+        Command::new("sh")
+            .arg("-c")
+            .arg(r#"trap '' XFSZ; ulimit -f 512; exec "$0" "$@""#)
+            .arg(env!("CARGO_BIN_EXE_basestation"))
+            .args(["run", "--track", "--source", "sim:walk", "--record"])
+            .arg(&rec),
     );
-    assert!(out.status.success(), "{stdout}\n{stderr}");
     assert!(stderr.contains("recording stopped"), "{stderr}");
     assert!(stdout.contains("STOPPED EARLY"), "{stdout}");
     // Decoding and tracking went on to the end of the walk (42,848 samples reach the daemon on
@@ -257,21 +256,13 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
 fn a_disk_that_fails_only_at_the_end_still_reports_the_recording_stopped_early() {
     // A one-second run fits in the first chunk, so nothing reaches /dev/full until the
     // recording is finished: the failure comes after every hand-over succeeded.
-    let out = bin()
-        .args([
-            "run",
-            "--source",
-            "sim:static,duration_s=1",
-            "--record",
-            "/dev/full",
-        ])
-        .output()
-        .unwrap();
-    let (stdout, stderr) = (
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr),
-    );
-    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let stdout = ok(bin().args([
+        "run",
+        "--source",
+        "sim:static,duration_s=1",
+        "--record",
+        "/dev/full",
+    ]));
     assert!(stdout.contains("STOPPED EARLY"), "{stdout}");
     assert!(stdout.contains("No space left on device"), "{stdout}");
     // The cause is said once, not once per level of the error chain.

@@ -245,15 +245,14 @@ impl LiveDevices {
                     .ok_or_else(|| anyhow::anyhow!("too many devices"))?;
                 self.states.push(make()?);
                 self.index.insert(key, i);
-                let table = match self.slots.iter_mut().position(|(s, _)| *s == key.0) {
-                    Some(p) => &mut self.slots[p].1,
+                let p = match self.slots.iter().position(|(s, _)| *s == key.0) {
+                    Some(p) => p,
                     None => {
                         self.slots.push((key.0, Box::new([NO_STATE; 256])));
-                        let last = self.slots.len() - 1;
-                        &mut self.slots[last].1
+                        self.slots.len() - 1
                     }
                 };
-                table[usize::from(key.1)] = slot;
+                self.slots[p].1[usize::from(key.1)] = slot;
                 i
             }
         };

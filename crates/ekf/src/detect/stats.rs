@@ -44,14 +44,14 @@ impl<'a> Win<'a> {
     }
 }
 
-/// Applies `f` to the window (a slice of at most `w` samples) around every sample.
-fn windowed(samples: &[ImuSample], w: usize, f: impl Fn(Win<'_>) -> f64) -> Vec<f64> {
+/// Applies `f` to the window around every sample: its start index and its samples (at most `w`).
+fn windowed(samples: &[ImuSample], w: usize, mut f: impl FnMut(usize, Win<'_>) -> f64) -> Vec<f64> {
     let n = samples.len();
     let w = w.min(n).max(1);
     (0..n)
         .map(|k| {
             let s = window_start(k, w, n);
-            f(Win::of(&samples[s..s + w]))
+            f(s, Win::of(&samples[s..s + w]))
         })
         .collect()
 }
@@ -65,17 +65,13 @@ pub fn shoe_statistic(
     weights: &ShoeWeights,
 ) -> Vec<f64> {
     let (ia, ig) = shoe_inverse_weights(weights);
-    let n = samples.len();
-    let w = w.min(n).max(1);
     let mut slider = ShoeSlider::default();
-    (0..n)
-        .map(|k| {
-            let s = window_start(k, w, n);
-            slider
-                .sums(s, w, |a, len| Win::of(&samples[a..a + len]))
-                .statistic(w, gravity, ia, ig)
-        })
-        .collect()
+    windowed(samples, w, |s, win| {
+        let w = win.len();
+        slider
+            .sums(s, w, |a, len| Win::of(&samples[a..a + len]))
+            .statistic(w, gravity, ia, ig)
+    })
 }
 
 /// 1/σ_a² and 1/σ_ω² of the SHOE statistic.
@@ -185,7 +181,7 @@ impl ShoeSlider {
 
 /// Angular-rate energy: window mean of ‖ω‖² (rad²/s²).
 pub fn are_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
-    windowed(samples, w, are_window)
+    windowed(samples, w, |_, win| are_window(win))
 }
 
 /// ARE statistic of one window (rad²/s²).
@@ -195,7 +191,7 @@ pub(crate) fn are_window(win: Win<'_>) -> f64 {
 
 /// Acceleration moving variance: window mean of ‖a − ā‖² (m²/s⁴).
 pub fn mv_statistic(samples: &[ImuSample], w: usize) -> Vec<f64> {
-    windowed(samples, w, mv_window)
+    windowed(samples, w, |_, win| mv_window(win))
 }
 
 /// MV statistic of one window (m²/s⁴).
