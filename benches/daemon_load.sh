@@ -6,6 +6,8 @@
 #
 # Environment: SECONDS_PER_RUN (default 20), RECORD=0 to run without the MCAP recorder, BIN=path
 # to run another build of the daemon (to compare builds on the same host),
+# GAITS=K the number of distinct walks dealt to the devices (default 16: their stances spread
+# over a stride, as independent pedestrians' are; GAITS=1: every device walks in step),
 # SYNC=1 to have all devices send in the same instant (default: their packet phases spread over
 # the 6.25 ms packet period, as independent devices' are; see the generator's docs),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
@@ -44,7 +46,7 @@ else
   PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; hugepages=${HUGEPAGES:-0}"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}"
 printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms
 PORT=7790
 for N in "${NS[@]}"; do
@@ -62,7 +64,7 @@ for N in "${NS[@]}"; do
   sleep 0.5
   SYNC_ARGS=()
   [ "${SYNC:-0}" = 1 ] && SYNC_ARGS=(--synchronous)
-  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" "${SYNC_ARGS[@]}" \
+  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" --gaits "${GAITS:-16}" "${SYNC_ARGS[@]}" \
     2> "$WORK/gen.txt"
   wait "$DPID"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'

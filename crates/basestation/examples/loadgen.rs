@@ -14,6 +14,13 @@
 //! over the period as those of devices switched on at different times do. `--synchronous`
 //! sends every device's packet at the same instant instead (the worst case: one burst of N
 //! packets every 6.25 ms).
+//!
+//! Nor do independent pedestrians walk in step. With one template every device would be in
+//! stance at the same moment, and the daemon's load would swing with the gait: a ZUPT update on
+//! every device's every sample for 0.44 s, then none for 0.66 s. So `--gaits K` (default 16)
+//! simulates K walks that start moving at times spread over one stride (initial rest 2 s plus
+//! k/K of a stride) with cadences spread over ±5 %, each with its own seed, and deals them to
+//! the devices in turn. `--gaits 1` is the lock-step worst case.
 
 use std::io::Write;
 use std::net::TcpStream;
@@ -40,7 +47,14 @@ struct Args {
     /// All devices send in the same instant (no phase spread).
     #[arg(long)]
     synchronous: bool,
+    /// Distinct walks (start time within a stride, cadence, seed) dealt to the devices in
+    /// turn; 1: every device walks in step.
+    #[arg(long, default_value_t = 16)]
+    gaits: usize,
 }
+
+/// The walk scenario's stride period (s), around which the gaits' cadences are spread.
+const STRIDE_PERIOD_S: f64 = 1.1;
 
 /// One USB frame of the template device: its time offset and its decoded content.
 struct Template {
@@ -50,11 +64,25 @@ struct Template {
     encoded: Vec<u8>,
 }
 
-fn template(seconds: f64) -> Result<Vec<Template>> {
+/// Gait `k` of `gaits`: its walk's frames up to `seconds`.
+fn template(seconds: f64, k: usize, gaits: usize) -> Result<Vec<Template>> {
+    let share = if gaits > 1 {
+        k as f64 / (gaits - 1) as f64
+    } else {
+        0.5
+    };
+    let start_rest = 2.0 + STRIDE_PERIOD_S * k as f64 / gaits as f64;
+    let period = STRIDE_PERIOD_S * (0.95 + 0.1 * share);
     let file = sim::scenario::ScenarioFile::resolve(
         sim::scenario::builtin("walk").context("no walk scenario")?,
         "walk",
-        &["channel.loss=0".into(), "channel.ber=0".into()],
+        &[
+            "channel.loss=0".into(),
+            "channel.ber=0".into(),
+            format!("seed={}", 1 + k),
+            format!("motion.start_rest_s={start_rest}"),
+            format!("motion.stride_period_s={period}"),
+        ],
     )?;
     let exp = sim::scenario::Experiment::new(file, "walk")?;
     let (_, bytes) = exp.run(Vec::new(), |_, _| {})?;
@@ -104,6 +132,8 @@ struct Device {
     address: u8,
     phase_s: f64,
     first: bool,
+    /// Which walk this device sends.
+    gait: usize,
 }
 
 /// Appends template frame `f` as sent for device `d` (nothing for another device's share of
@@ -131,7 +161,7 @@ fn encode_for(f: &Template, d: &Device, out: &mut Vec<u8>) -> Result<()> {
     Ok(())
 }
 
-fn send(addr: &str, tpl: &[Template], devices: Vec<Device>, start: Instant) -> Result<u64> {
+fn send(addr: &str, tpls: &[Vec<Template>], devices: Vec<Device>, start: Instant) -> Result<u64> {
     let mut sock = TcpStream::connect(addr).with_context(|| format!("connecting {addr}"))?;
     sock.set_nodelay(true)?;
     let mut next = vec![0usize; devices.len()];
@@ -142,6 +172,7 @@ fn send(addr: &str, tpl: &[Template], devices: Vec<Device>, start: Instant) -> R
         let mut left = false;
         buf.clear();
         for (i, d) in devices.iter().enumerate() {
+            let tpl = &tpls[d.gait];
             while let Some(f) = tpl.get(next[i]) {
                 if f.t_s + d.phase_s > now {
                     break;
@@ -172,8 +203,22 @@ fn main() -> Result<()> {
     if a.devices.div_ceil(receivers) > 254 {
         bail!("at most 254 devices per receiver (addresses 1–254): use more --receivers");
     }
-    let tpl = template(a.seconds)?;
-    let samples_per_device: usize = tpl.iter().filter(|f| f.radio.is_some()).count();
+    if a.gaits == 0 {
+        bail!("--gaits must be at least 1");
+    }
+    let tpls = (0..a.gaits)
+        .map(|k| template(a.seconds, k, a.gaits))
+        .collect::<Result<Vec<_>>>()?;
+    let samples_per_device: usize = tpls[0].iter().filter(|f| f.radio.is_some()).count();
+    if let Some(t) = tpls
+        .iter()
+        .find(|t| t.iter().filter(|f| f.radio.is_some()).count() != samples_per_device)
+    {
+        bail!(
+            "the gaits' walks differ in frames ({} vs {samples_per_device}): is --seconds longer than the walk?",
+            t.iter().filter(|f| f.radio.is_some()).count()
+        );
+    }
     let mut per_rx: Vec<Vec<Device>> = (0..receivers).map(|_| Vec::new()).collect();
     for d in 0..a.devices {
         let (rx, k) = (d % receivers, d / receivers);
@@ -186,13 +231,15 @@ fn main() -> Result<()> {
             address: (k + 1) as u8,
             phase_s: phase,
             first: k == 0,
+            gait: d % a.gaits,
         });
     }
     eprintln!(
-        "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), {}, sending to {}",
+        "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), {} gaits, {}, sending to {}",
         a.devices,
         a.seconds,
         samples_per_device,
+        a.gaits,
         if a.synchronous {
             "synchronous"
         } else {
@@ -200,7 +247,7 @@ fn main() -> Result<()> {
         },
         a.connect
     );
-    let tpl = std::sync::Arc::new(tpl);
+    let tpl = std::sync::Arc::new(tpls);
     let start = Instant::now();
     let handles: Vec<_> = per_rx
         .into_iter()

@@ -173,17 +173,54 @@ pub(crate) fn apply_transition(m: &mut Cov15, tr: &Transition) {
     }
 }
 
-/// P ← F P Fᵀ in place, F = I + N as in [`apply_f`]. M = F·P changes only rows p, v, θ of
-/// each column ([`apply_f`]); P' = M·Fᵀ changes only columns p, v, θ, each by a few
-/// multiples of other columns (axpy on contiguous column-major storage), and of those only
-/// rows p, v, θ are computed, the bias rows being copied by symmetry. ≈ 750 multiplications
-/// against ≈ 7,000 for a dense F P Fᵀ, with no temporaries and no transposes.
+/// P ← F P Fᵀ in place, F = I + N as in [`apply_f`], with `a` skew-symmetric (its diagonal is
+/// not read). Only the upper triangle is computed, then mirrored, so that P stays exactly
+/// symmetric. M = F·P changes rows p, v, θ of each column; P' = M·Fᵀ changes columns p, v, θ,
+/// each by a few multiples of other columns (axpy on contiguous column-major storage). Of M
+/// only what the upper triangle of P' reads is formed: rows p, v, θ of columns θ, b_a, b_g,
+/// rows p, v of columns v and rows p of columns p. ≈ 520 multiplications against ≈ 7,000 for
+/// a dense F P Fᵀ, with no temporaries and no transposes.
 fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
-    apply_f(p, dt, a, b);
     let m = p.as_mut_slice();
-    // Column j of P' (j in block p, v, θ) = column j of M + Σ_k M[:, k]·F[j, k] (k ≠ j). Block p
-    // reads the old block v, block v the old θ and b_a, block θ the old b_g: in this order
-    // every read is of a column not yet rewritten. Split borrows keep it index-check free.
+    // a·x for skew a: its diagonal is zero, so two products per row instead of three.
+    let skew_mul = |x: [f64; 3]| {
+        [
+            a[(0, 1)] * x[1] + a[(0, 2)] * x[2],
+            a[(1, 0)] * x[0] + a[(1, 2)] * x[2],
+            a[(2, 0)] * x[0] + a[(2, 1)] * x[1],
+        ]
+    };
+    let mat_mul = |x: [f64; 3]| {
+        [
+            b[(0, 0)] * x[0] + b[(0, 1)] * x[1] + b[(0, 2)] * x[2],
+            b[(1, 0)] * x[0] + b[(1, 1)] * x[1] + b[(1, 2)] * x[2],
+            b[(2, 0)] * x[0] + b[(2, 1)] * x[1] + b[(2, 2)] * x[2],
+        ]
+    };
+    // M = F·P, column by column, on the rows the upper triangle of P' needs.
+    for (c, col) in m.chunks_exact_mut(15).enumerate() {
+        let blk = |o: usize| [col[o], col[o + 1], col[o + 2]];
+        let (x0, x1, x2, x3, x4) = (blk(P), blk(V), blk(TH), blk(BA), blk(BG));
+        for i in 0..3 {
+            col[P + i] = x0[i] + x1[i] * dt;
+        }
+        if c >= V {
+            let (ax, bx) = (skew_mul(x2), mat_mul(x3));
+            for i in 0..3 {
+                col[V + i] = x1[i] + ax[i] + bx[i];
+            }
+        }
+        if c >= TH {
+            let bx = mat_mul(x4);
+            for i in 0..3 {
+                col[TH + i] = x2[i] + bx[i];
+            }
+        }
+    }
+    // Column j of P' (j in block p, v, θ) = column j of M + Σ_k M[:, k]·F[j, k] (k ≠ j), on the
+    // rows of the upper triangle's blocks. Block p reads the old block v, block v the old θ and
+    // b_a, block θ the old b_g: in this order every read is of a column not yet rewritten.
+    // Split borrows keep it index-check free.
     let (pv, rest) = m.split_at_mut(TH * 15);
     let (th, bias) = rest.split_at_mut(BA * 15 - TH * 15);
     let (ba, bg) = bias.split_at(BG * 15 - BA * 15);
@@ -195,18 +232,21 @@ fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>
         let (v0, v1, v2) = columns3(vv);
         let (p0, p1, p2) = columns3_mut(pp);
         for (dst, src) in [(p0, v0), (p1, v1), (p2, v2)] {
-            for (x, y) in dst[..BA].iter_mut().zip(src) {
+            for (x, y) in dst[..V].iter_mut().zip(src) {
                 *x += dt * y;
             }
         }
     }
     let (v0, v1, v2) = columns3_mut(vv);
+    let ts = [t0, t1, t2];
     for (i, dst) in [v0, v1, v2].into_iter().enumerate() {
-        let (c0, c1, c2) = (a[(i, 0)], a[(i, 1)], a[(i, 2)]);
+        // The two θ columns that a's zero diagonal leaves.
+        let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+        let (cj, ck, tj, tk) = (a[(i, j)], a[(i, k)], ts[j], ts[k]);
         let (d0, d1, d2) = (b[(i, 0)], b[(i, 1)], b[(i, 2)]);
-        let src = t0.iter().zip(t1).zip(t2).zip(a0.iter().zip(a1).zip(a2));
-        for (x, (((x0, x1), x2), ((y0, y1), y2))) in dst[..BA].iter_mut().zip(src) {
-            *x += c0 * x0 + c1 * x1 + c2 * x2 + d0 * y0 + d1 * y1 + d2 * y2;
+        let src = tj.iter().zip(tk).zip(a0.iter().zip(a1).zip(a2));
+        for (x, ((xj, xk), ((y0, y1), y2))) in dst[..TH].iter_mut().zip(src) {
+            *x += cj * xj + ck * xk + d0 * y0 + d1 * y1 + d2 * y2;
         }
     }
     let (t0, t1, t2) = columns3_mut(th);
@@ -216,14 +256,7 @@ fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>
             *x += d0 * y0 + d1 * y1 + d2 * y2;
         }
     }
-    // Rows b_a, b_g of columns p, v, θ: by symmetry, the already final rows p, v, θ of
-    // columns b_a, b_g (which M·Fᵀ does not change).
-    let m = p.as_mut_slice();
-    for c in 0..BA {
-        for r in BA..15 {
-            m[c * 15 + r] = m[r * 15 + c];
-        }
-    }
+    mirror_upper(p.as_mut_slice());
 }
 
 /// The three 15-element columns of a column-major 15 × 3 block.
@@ -460,5 +493,55 @@ impl Eskf {
         let y = r.heading_residual(mag, &self.q_nb);
         self.update1(TH + 2, y, cfg.heading_std * cfg.heading_std);
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full-rank SPD covariance with every cross term non-zero.
+    fn spd(seed: u64) -> Cov15 {
+        let mut s = seed;
+        let l = Cov15::from_fn(|_, _| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        l * l.transpose() + Cov15::identity() * 0.1
+    }
+
+    #[test]
+    fn structured_prediction_is_the_dense_f_p_ft_plus_q() {
+        let cfg = EskfConfig::default();
+        let dt = 1.0 / 640.0;
+        let f_n = Vector3::new(0.3, -1.2, 9.9);
+        let r = *UnitQuaternion::from_euler_angles(0.2, -0.4, 1.3)
+            .to_rotation_matrix()
+            .matrix();
+        let (a_th, b) = (skew(&f_n) * (-dt), r * (-dt));
+        let mut f = Cov15::identity();
+        f.fixed_view_mut::<3, 3>(P, V)
+            .copy_from(&(Matrix3::identity() * dt));
+        f.fixed_view_mut::<3, 3>(V, TH).copy_from(&a_th);
+        f.fixed_view_mut::<3, 3>(V, BA).copy_from(&b);
+        f.fixed_view_mut::<3, 3>(TH, BG).copy_from(&b);
+        let mut q = Err15::zeros();
+        for i in 0..3 {
+            q[V + i] = cfg.acc_noise * cfg.acc_noise * dt;
+            q[TH + i] = cfg.gyro_noise * cfg.gyro_noise * dt;
+            q[BA + i] = cfg.acc_bias_walk * cfg.acc_bias_walk * dt;
+            q[BG + i] = cfg.gyro_bias_walk * cfg.gyro_bias_walk * dt;
+        }
+        for seed in 1..20 {
+            let p0 = spd(seed);
+            let dense = f * p0 * f.transpose() + Cov15::from_diagonal(&q);
+            let mut p = p0;
+            predict_cov(&cfg, &mut p, &Transition::Step { a_th, b, dt });
+            let err = (p - dense).abs().max() / dense.abs().max();
+            assert!(err < 1e-14, "seed {seed}: relative error {err:e}");
+            assert_eq!(p, p.transpose(), "seed {seed}: not exactly symmetric");
+        }
     }
 }

@@ -48,11 +48,11 @@ impl Default for Latency {
 }
 
 impl Latency {
-    /// Adds one latency, s.
-    pub fn record(&mut self, seconds: f64) {
+    /// Adds `count` equal latencies of `seconds` s.
+    pub fn record_n(&mut self, seconds: f64, count: u64) {
         let us = (seconds.max(0.0) * 1e6).round() as u64;
         if let Some(h) = self.hist.as_mut() {
-            h.saturating_record(us.clamp(1, LATENCY_MAX_US));
+            h.saturating_record_n(us.clamp(1, LATENCY_MAX_US), count);
         }
     }
 

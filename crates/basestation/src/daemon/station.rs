@@ -443,12 +443,16 @@ impl Sink for Station {
         if let (Some(c), false) = (&self.clock, self.pose_arrivals.is_empty()) {
             let now = c();
             let first = *self.first_arrival_s.get_or_insert(self.pose_arrivals[0]);
-            for t in self.pose_arrivals.drain(..) {
-                self.latency.record(now - t);
+            // The poses of one frame share its arrival time: one histogram entry per run of
+            // equal times, not per pose.
+            for run in self.pose_arrivals.chunk_by(|a, b| a == b) {
+                let (t, n) = (run[0], run.len() as u64);
+                self.latency.record_n(now - t, n);
                 if t - first >= STEADY_AFTER_S {
-                    self.latency_steady.record(now - t);
+                    self.latency_steady.record_n(now - t, n);
                 }
             }
+            self.pose_arrivals.clear();
         }
         self.hand_over(false);
         Ok(())
