@@ -10,6 +10,9 @@
 # over a stride, as independent pedestrians' are; GAITS=1: every device walks in step),
 # SYNC=1 to have all devices send in the same instant (default: their packet phases spread over
 # the 6.25 ms packet period, as independent devices' are; see the generator's docs),
+# REF=1 to measure the host's speed before and after the series with the tracker reference
+# (`cargo bench -p ekf --bench throughput -- daemon/online_640hz_1000_devices`; this 2-vCPU
+# VM's speed follows its neighbours, and a series is only comparable beside its reference),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
 # (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
 # pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,
@@ -47,6 +50,14 @@ else
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}"
+reference() {
+  [ "${REF:-0}" = 1 ] || return 0
+  local r
+  r=$({ cargo bench --locked -q -p ekf --bench throughput -- 'daemon/online_640hz_1000_devices$' \
+    2>/dev/null || true; } | grep thrpt | head -1 | sed 's/.*\[//; s/\]//' || true)
+  echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
+}
+reference before
 printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms
 PORT=7790
 for N in "${NS[@]}"; do
@@ -97,3 +108,4 @@ if not lossless:
           f"{unrecorded.group(1) if unrecorded else 0} messages not recorded)")
 EOF
 done
+reference after
