@@ -178,7 +178,7 @@ pub(crate) fn apply_transition(m: &mut Cov15, tr: &Transition) {
 /// symmetric. M = F·P changes rows p, v, θ of each column; P' = M·Fᵀ changes columns p, v, θ,
 /// each by a few multiples of other columns (axpy on contiguous column-major storage). Of M
 /// only what the upper triangle of P' reads is formed: rows p, v, θ of columns θ, b_a, b_g,
-/// rows p, v of columns v and rows p of columns p. ≈ 520 multiplications against ≈ 7,000 for
+/// rows p, v of columns v and rows p of columns p. ≈ 490 multiplications against ≈ 7,000 for
 /// a dense F P Fᵀ, with no temporaries and no transposes.
 fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
     let m = p.as_mut_slice();
