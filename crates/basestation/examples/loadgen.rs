@@ -209,13 +209,13 @@ fn main() -> Result<()> {
     let tpls = (0..a.gaits)
         .map(|k| template(a.seconds, k, a.gaits))
         .collect::<Result<Vec<_>>>()?;
-    let samples_per_device: usize = tpls[0].iter().filter(|f| f.radio.is_some()).count();
+    let frames_per_device: usize = tpls[0].iter().filter(|f| f.radio.is_some()).count();
     if let Some(t) = tpls
         .iter()
-        .find(|t| t.iter().filter(|f| f.radio.is_some()).count() != samples_per_device)
+        .find(|t| t.iter().filter(|f| f.radio.is_some()).count() != frames_per_device)
     {
         bail!(
-            "the gaits' walks differ in frames ({} vs {samples_per_device}): is --seconds longer than the walk?",
+            "the gaits' walks differ in frames ({} vs {frames_per_device}): is --seconds longer than the walk?",
             t.iter().filter(|f| f.radio.is_some()).count()
         );
     }
@@ -238,7 +238,7 @@ fn main() -> Result<()> {
         "loadgen: {} devices on {receivers} receivers, {:.0} s each ({} radio frames per device), {} gaits, {}, sending to {}",
         a.devices,
         a.seconds,
-        samples_per_device,
+        frames_per_device,
         a.gaits,
         if a.synchronous {
             "synchronous"

@@ -97,18 +97,50 @@ pub struct Eskf {
 }
 
 /// Replaces every column x of `p` by F·x, F = I + N with the ESKF's sparse blocks
-/// N[p,v] = dt·I, N[v,θ] = `a`, N[v,b_a] = N[θ,b_g] = `b`.
+/// N[p,v] = dt·I, N[v,θ] = `a` (skew-symmetric: its diagonal is not read), N[v,b_a] =
+/// N[θ,b_g] = `b`.
 fn apply_f(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
-    for mut col in p.column_iter_mut() {
-        let blk = |o: usize| Vector3::new(col[o], col[o + 1], col[o + 2]);
+    f_times_columns(p.as_mut_slice(), dt, a, b, false);
+}
+
+/// F·M on the columns of the column-major 15 × 15 `m` (F as in [`apply_f`]): rows p, v, θ of
+/// every column change. With `upper`, only what the upper triangle of F M Fᵀ reads is formed
+/// (rows v from column v on, rows θ from column θ on); the other rows keep M's values.
+/// Inlined so that `upper` is a constant in each caller's loop.
+#[inline(always)]
+fn f_times_columns(m: &mut [f64], dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>, upper: bool) {
+    // a·x for skew a: its diagonal is zero, so two products per row instead of three.
+    let skew_mul = |x: [f64; 3]| {
+        [
+            a[(0, 1)] * x[1] + a[(0, 2)] * x[2],
+            a[(1, 0)] * x[0] + a[(1, 2)] * x[2],
+            a[(2, 0)] * x[0] + a[(2, 1)] * x[1],
+        ]
+    };
+    let mat_mul = |x: [f64; 3]| {
+        [
+            b[(0, 0)] * x[0] + b[(0, 1)] * x[1] + b[(0, 2)] * x[2],
+            b[(1, 0)] * x[0] + b[(1, 1)] * x[1] + b[(1, 2)] * x[2],
+            b[(2, 0)] * x[0] + b[(2, 1)] * x[1] + b[(2, 2)] * x[2],
+        ]
+    };
+    for (c, col) in m.chunks_exact_mut(15).enumerate() {
+        let blk = |o: usize| [col[o], col[o + 1], col[o + 2]];
         let (x0, x1, x2, x3, x4) = (blk(P), blk(V), blk(TH), blk(BA), blk(BG));
-        let n0 = x0 + x1 * dt;
-        let n1 = x1 + a * x2 + b * x3;
-        let n2 = x2 + b * x4;
         for i in 0..3 {
-            col[P + i] = n0[i];
-            col[V + i] = n1[i];
-            col[TH + i] = n2[i];
+            col[P + i] = x0[i] + x1[i] * dt;
+        }
+        if !upper || c >= V {
+            let (ax, bx) = (skew_mul(x2), mat_mul(x3));
+            for i in 0..3 {
+                col[V + i] = x1[i] + ax[i] + bx[i];
+            }
+        }
+        if !upper || c >= TH {
+            let bx = mat_mul(x4);
+            for i in 0..3 {
+                col[TH + i] = x2[i] + bx[i];
+            }
         }
     }
 }
@@ -182,41 +214,8 @@ pub(crate) fn apply_transition(m: &mut Cov15, tr: &Transition) {
 /// a dense F P Fᵀ, with no temporaries and no transposes.
 fn propagate_in_place(p: &mut Cov15, dt: f64, a: &Matrix3<f64>, b: &Matrix3<f64>) {
     let m = p.as_mut_slice();
-    // a·x for skew a: its diagonal is zero, so two products per row instead of three.
-    let skew_mul = |x: [f64; 3]| {
-        [
-            a[(0, 1)] * x[1] + a[(0, 2)] * x[2],
-            a[(1, 0)] * x[0] + a[(1, 2)] * x[2],
-            a[(2, 0)] * x[0] + a[(2, 1)] * x[1],
-        ]
-    };
-    let mat_mul = |x: [f64; 3]| {
-        [
-            b[(0, 0)] * x[0] + b[(0, 1)] * x[1] + b[(0, 2)] * x[2],
-            b[(1, 0)] * x[0] + b[(1, 1)] * x[1] + b[(1, 2)] * x[2],
-            b[(2, 0)] * x[0] + b[(2, 1)] * x[1] + b[(2, 2)] * x[2],
-        ]
-    };
-    // M = F·P, column by column, on the rows the upper triangle of P' needs.
-    for (c, col) in m.chunks_exact_mut(15).enumerate() {
-        let blk = |o: usize| [col[o], col[o + 1], col[o + 2]];
-        let (x0, x1, x2, x3, x4) = (blk(P), blk(V), blk(TH), blk(BA), blk(BG));
-        for i in 0..3 {
-            col[P + i] = x0[i] + x1[i] * dt;
-        }
-        if c >= V {
-            let (ax, bx) = (skew_mul(x2), mat_mul(x3));
-            for i in 0..3 {
-                col[V + i] = x1[i] + ax[i] + bx[i];
-            }
-        }
-        if c >= TH {
-            let bx = mat_mul(x4);
-            for i in 0..3 {
-                col[TH + i] = x2[i] + bx[i];
-            }
-        }
-    }
+    // M = F·P on the rows the upper triangle of P' needs.
+    f_times_columns(m, dt, a, b, true);
     // Column j of P' (j in block p, v, θ) = column j of M + Σ_k M[:, k]·F[j, k] (k ≠ j), on the
     // rows of the upper triangle's blocks. Block p reads the old block v, block v the old θ and
     // b_a, block θ the old b_g: in this order every read is of a column not yet rewritten.
