@@ -281,6 +281,24 @@ fn mirror_upper(m: &mut [f64]) {
     }
 }
 
+/// Rotation by the rotation vector `v` (rad): exp(v/2) as a unit quaternion, as
+/// `UnitQuaternion::from_scaled_axis` gives it. A strapdown step at 640 Hz turns by less than
+/// 0.06 rad (the gyro's 2000 °/s), where the half-angle series through the 6th power is exact
+/// to below an ulp (the next terms are < 2e-17); it needs neither the norm's square root nor
+/// sin/cos, which were 1.4 % of the daemon's time.
+fn exp_rotation(v: Vector3<f64>) -> UnitQuaternion<f64> {
+    let t2 = v.norm_squared();
+    if t2 >= 0.06 * 0.06 {
+        return UnitQuaternion::from_scaled_axis(v);
+    }
+    // With h = θ/2: cos h = 1 − h²/2 + h⁴/24 − h⁶/720, sin h / θ = (1 − h²/6 + h⁴/120 −
+    // h⁶/5040) / 2.
+    let h2 = 0.25 * t2;
+    let c = 1.0 + h2 * (-1.0 / 2.0 + h2 * (1.0 / 24.0 - h2 * (1.0 / 720.0)));
+    let k = 0.5 * (1.0 + h2 * (-1.0 / 6.0 + h2 * (1.0 / 120.0 - h2 * (1.0 / 5040.0))));
+    UnitQuaternion::new_unchecked(nalgebra::Quaternion::from_parts(c, v * k))
+}
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -357,7 +375,7 @@ impl Eskf {
             ),
             None => (gyro - self.gyro_bias, None),
         };
-        self.q_nb *= UnitQuaternion::from_scaled_axis(w * dt);
+        self.q_nb *= exp_rotation(w * dt);
         let r = *self.q_nb.to_rotation_matrix().matrix();
         let f_n = r * f;
         let a = match f_n_prev {
@@ -461,7 +479,7 @@ impl Eskf {
         self.pos += dx.fixed_rows::<3>(P);
         self.vel += dx.fixed_rows::<3>(V);
         let dth: Vector3<f64> = dx.fixed_rows::<3>(TH).into_owned();
-        self.q_nb = UnitQuaternion::from_scaled_axis(dth) * self.q_nb;
+        self.q_nb = exp_rotation(dth) * self.q_nb;
         self.acc_bias += dx.fixed_rows::<3>(BA);
         self.gyro_bias += dx.fixed_rows::<3>(BG);
     }
@@ -509,6 +527,28 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         });
         l * l.transpose() + Cov15::identity() * 0.1
+    }
+
+    #[test]
+    fn series_rotation_is_the_exact_exponential() {
+        let mut s = 7u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for i in 0..20_000 {
+            // Magnitudes from 1e-9 rad up to past the series' range (0.06 rad).
+            let mag = 10f64.powf(-9.0 + 8.2 * (i as f64 / 20_000.0));
+            let dir = Vector3::new(next(), next(), next()).normalize();
+            let v = dir * mag;
+            let (a, b) = (exp_rotation(v), UnitQuaternion::from_scaled_axis(v));
+            let d = (a.coords - b.coords).abs().max();
+            assert!(d <= 4.0 * f64::EPSILON, "|v| = {mag:e}: differs by {d:e}");
+            assert!((a.coords.norm() - 1.0).abs() <= 4.0 * f64::EPSILON);
+        }
+        assert_eq!(exp_rotation(Vector3::zeros()), UnitQuaternion::identity());
     }
 
     #[test]
