@@ -67,6 +67,8 @@ struct DetectorState {
     /// stay the same for many samples, so their logarithms are taken once.
     ln_lo: (usize, f64),
     ln_hi: (usize, f64),
+    /// The adaptive threshold of `ln_lo` and `ln_hi` (SHOE scale).
+    threshold: f64,
 }
 
 /// Per-sample zero-velocity-aided tracker; see the [module docs](self).
@@ -191,6 +193,7 @@ impl OnlineTracker {
                 slider: stats::ShoeSlider::default(),
                 ln_lo: (usize::MAX, 0.0),
                 ln_hi: (usize::MAX, 0.0),
+                threshold: 0.0,
             },
             runner: None,
             gravity: 0.0,
@@ -471,14 +474,22 @@ impl OnlineTracker {
                 let (Some(&l), Some(&h)) = (self.det.lo.front(), self.det.hi.front()) else {
                     return false;
                 };
+                let mut moved = false;
                 if self.det.ln_lo.0 != l {
                     self.det.ln_lo = (l, adaptive::log_stat(self.stat_at(l)));
+                    moved = true;
                 }
                 if self.det.ln_hi.0 != h {
                     self.det.ln_hi = (h, adaptive::log_stat(self.stat_at(h)));
+                    moved = true;
                 }
-                let th = adaptive::threshold_between(self.det.ln_lo.1, self.det.ln_hi.1, &bounds);
-                self.stat_at(k) < th
+                // The threshold is a function of the two extremes only: its `exp` is taken
+                // again when one of them moves, not per sample.
+                if moved {
+                    self.det.threshold =
+                        adaptive::threshold_between(self.det.ln_lo.1, self.det.ln_hi.1, &bounds);
+                }
+                self.stat_at(k) < self.det.threshold
             }
         }
     }
