@@ -196,9 +196,9 @@ pub struct ImuValues<'a> {
 /// Clears `out` and writes the encapsulation and a `std_msgs/Header`, padded to the 8-byte
 /// alignment of the doubles that follow (`body` bytes of them, reserved).
 fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
-    out.clear();
     out.reserve(4 + 8 + 4 + frame_id.len() + 8 + body);
     // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
+    let start = out.len() + 4;
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
     out.extend_from_slice(&stamp.sec.to_le_bytes());
     out.extend_from_slice(&stamp.nanosec.to_le_bytes());
@@ -206,7 +206,7 @@ fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
     out.extend_from_slice(&len.to_le_bytes());
     out.extend_from_slice(frame_id.as_bytes());
     out.push(0);
-    while !(out.len() - 4).is_multiple_of(8) {
+    while !(out.len() - start).is_multiple_of(8) {
         out.push(0);
     }
 }
@@ -224,8 +224,9 @@ pub struct PoseValues<'a> {
     pub orientation_xyzw: [f64; 4],
 }
 
-/// Encodes the `PoseStamped` of `v` into `out` (cleared first) with the same bytes as
-/// [`encode`]: the daemon writes one per tracked device every `pose_every` samples.
+/// Appends the CDR `PoseStamped` of `v` to `out`, the same bytes as [`encode`] gives: the
+/// daemon writes one per tracked device every `pose_every` samples. Appending lets the
+/// recorder encode straight into its chunk.
 pub fn encode_pose(v: &PoseValues<'_>, out: &mut Vec<u8>) {
     encode_header(v.stamp, v.frame_id, 7 * 8, out);
     for x in v.position_m.into_iter().chain(v.orientation_xyzw) {
@@ -233,9 +234,10 @@ pub fn encode_pose(v: &PoseValues<'_>, out: &mut Vec<u8>) {
     }
 }
 
-/// Encodes `Imu::without_orientation` of `v` into `out` (cleared first) with the same bytes as
-/// [`encode`], without building the message: the daemon writes one per sample, and the generic
+/// Appends the CDR `Imu::without_orientation` of `v` to `out`, the same bytes as [`encode`]
+/// gives, without building the message: the daemon writes one per sample, and the generic
 /// serializer plus the `String` it needs cost more than the rest of the recording path.
+/// Appending lets the recorder encode straight into its chunk.
 pub fn encode_imu_without_orientation(v: &ImuValues<'_>, out: &mut Vec<u8>) {
     let (gyro_radps, accel_mps2) = (v.gyro_radps, v.accel_mps2);
     encode_header(v.stamp, v.frame_id, 37 * 8, out);
@@ -384,13 +386,16 @@ mod tests {
                 gyro_radps: g,
                 accel_mps2: a,
             };
+            // After unrelated bytes: alignment counts from the message's own start.
+            fast.clear();
+            fast.extend_from_slice(b"xyz");
             encode_imu_without_orientation(&v, &mut fast);
             let h = Header {
                 stamp,
                 frame_id: frame_id.into(),
             };
             encode(&Imu::without_orientation(h, g, a), &mut slow).unwrap();
-            assert_eq!(fast, slow, "frame_id {frame_id:?}");
+            assert_eq!(&fast[3..], &slow[..], "frame_id {frame_id:?}");
         }
     }
 
@@ -408,6 +413,8 @@ mod tests {
                 position_m: [1.5, -2.25, 1e-300],
                 orientation_xyzw: [0.1, -0.2, 0.3, 0.927],
             };
+            fast.clear();
+            fast.extend_from_slice(b"xyzuvw");
             encode_pose(&v, &mut fast);
             let msg = PoseStamped {
                 header: Header {
@@ -429,7 +436,7 @@ mod tests {
                 },
             };
             encode(&msg, &mut slow).unwrap();
-            assert_eq!(fast, slow, "frame_id {frame_id:?}");
+            assert_eq!(&fast[6..], &slow[..], "frame_id {frame_id:?}");
         }
     }
 

@@ -238,15 +238,17 @@ impl<W: Write> McapSink<W> {
         Ok(id)
     }
 
-    /// Appends a message to the open chunk (closing it first when it is full). `channel_id`
+    /// Appends a message whose data `encode` appends straight to the chunk (about `len_hint`
+    /// bytes: no copy of the message), closing the chunk first when it is full. `channel_id`
     /// must come from [`add_channel`](Self::add_channel).
-    pub(crate) fn write_message(
+    pub(crate) fn write_message_with(
         &mut self,
         channel_id: u16,
         sequence: u32,
         log_time: u64,
         publish_time: u64,
-        data: &[u8],
+        len_hint: usize,
+        encode: impl FnOnce(&mut Vec<u8>),
     ) -> io::Result<()> {
         let ch = usize::from(channel_id);
         if ch >= self.channel_counts.len() {
@@ -269,14 +271,18 @@ impl<W: Write> McapSink<W> {
         });
         widen(&mut c.bounds, log_time);
         let r = &mut c.records;
-        r.reserve(MESSAGE_HEADER_LEN + data.len());
+        r.reserve(MESSAGE_HEADER_LEN + len_hint);
+        let start = r.len();
         r.push(op::MESSAGE);
-        r.extend_from_slice(&((MESSAGE_HEADER_LEN - 9 + data.len()) as u64).to_le_bytes());
+        // The record length is patched in once the data is there.
+        r.extend_from_slice(&0u64.to_le_bytes());
         r.extend_from_slice(&channel_id.to_le_bytes());
         r.extend_from_slice(&sequence.to_le_bytes());
         r.extend_from_slice(&log_time.to_le_bytes());
         r.extend_from_slice(&publish_time.to_le_bytes());
-        r.extend_from_slice(data);
+        encode(r);
+        let len = (r.len() - start - 9) as u64;
+        r[start + 1..start + 9].copy_from_slice(&len.to_le_bytes());
         self.channel_counts[ch] += 1;
         self.message_count += 1;
         widen(&mut self.bounds, log_time);

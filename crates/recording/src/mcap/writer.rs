@@ -300,6 +300,30 @@ impl<W: Write> Recorder<W> {
         log_ns: u64,
         data: Option<&[u8]>,
     ) -> Result<()> {
+        match data {
+            Some(d) => self.put_with(channel_id, sequence, log_ns, d.len(), |r| {
+                r.extend_from_slice(d)
+            }),
+            None => {
+                let buf = std::mem::take(&mut self.buf);
+                let res = self.put_with(channel_id, sequence, log_ns, buf.len(), |r| {
+                    r.extend_from_slice(&buf)
+                });
+                self.buf = buf;
+                res
+            }
+        }
+    }
+
+    /// [`put`](Self::put) with the data encoded by `encode` straight into the chunk.
+    fn put_with(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_ns: u64,
+        len_hint: usize,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<()> {
         let w = match self.writer.as_mut() {
             Some(w) => w,
             None => {
@@ -308,13 +332,7 @@ impl<W: Write> Recorder<W> {
                 });
             }
         };
-        let res = w.write_message(
-            channel_id,
-            sequence,
-            log_ns,
-            log_ns,
-            data.unwrap_or(&self.buf),
-        );
+        let res = w.write_message_with(channel_id, sequence, log_ns, log_ns, len_hint, encode);
         res.map_err(|e| self.err(e))?;
         self.stats.messages += 1;
         self.maybe_flush(log_ns)?;
@@ -431,8 +449,9 @@ impl<W: Write> Recorder<W> {
         values: &ros2::ImuValues<'_>,
     ) -> Result<()> {
         let channel_id = self.device_channel(device.into(), Kind::Imu)?;
-        ros2::encode_imu_without_orientation(values, &mut self.buf);
-        self.put_buf(channel_id, log_ns, sequence)
+        self.put_with(channel_id, sequence, log_ns, 360, |r| {
+            ros2::encode_imu_without_orientation(values, r)
+        })
     }
 
     /// Like [`Recorder::write_pose`], encoded directly from the values (no message built).
@@ -444,8 +463,9 @@ impl<W: Write> Recorder<W> {
         values: &ros2::PoseValues<'_>,
     ) -> Result<()> {
         let channel_id = self.device_channel(device.into(), Kind::Pose)?;
-        ros2::encode_pose(values, &mut self.buf);
-        self.put_buf(channel_id, log_ns, sequence)
+        self.put_with(channel_id, sequence, log_ns, 100, |r| {
+            ros2::encode_pose(values, r)
+        })
     }
 
     /// Records a magnetometer reading (tesla) on `/imu/<addr>/mag`.
