@@ -13,10 +13,9 @@
 //! Memory is allocated once in [`OnlineTracker::new`] (a ring of the next power of two ≥ latency +
 //! window samples, ≈ 45 KiB at 640 Hz, and the detector's windows); [`OnlineTracker::push`] does not allocate.
 
-use std::collections::VecDeque;
-
 use nalgebra::Vector3;
 
+use crate::detect::extremes::SlidingExtremes;
 use crate::detect::{self, Detector, adaptive, stats};
 use crate::track::{self, Runner, TrackConfig, TrackReport};
 use crate::{Error, ImuSample, NavState};
@@ -46,7 +45,7 @@ enum Rule {
 }
 
 /// Incremental detector state: statistic values in a ring, sliding extremes for the adaptive
-/// threshold (monotone deques of sample indices, pre-sized).
+/// threshold.
 struct DetectorState {
     rule: Rule,
     stat: Stat,
@@ -57,16 +56,14 @@ struct DetectorState {
     ring: Vec<f64>,
     /// Statistic computed for samples `0..n_t`.
     n_t: usize,
-    /// Indices `0..n_pushed` have entered the deques.
-    n_pushed: usize,
-    lo: VecDeque<usize>,
-    hi: VecDeque<usize>,
+    /// The adaptive threshold's quietest and busiest statistic around each sample.
+    ext: SlidingExtremes,
     /// SHOE window sums, slid from one sample's window to the next.
     slider: stats::ShoeSlider,
-    /// (sample index, log statistic) of the last quietest and busiest samples: the extremes
+    /// (bits of the statistic, its log) of the last quietest and busiest values: the extremes
     /// stay the same for many samples, so their logarithms are taken once.
-    ln_lo: (usize, f64),
-    ln_hi: (usize, f64),
+    ln_lo: (u64, f64),
+    ln_hi: (u64, f64),
     /// The adaptive threshold of `ln_lo` and `ln_hi` (SHOE scale).
     threshold: f64,
 }
@@ -187,12 +184,11 @@ impl OnlineTracker {
                 w,
                 ring: vec![0.0; ring_len],
                 n_t: 0,
-                n_pushed: 0,
-                lo: VecDeque::with_capacity(ring_len),
-                hi: VecDeque::with_capacity(ring_len),
+                ext: SlidingExtremes::new(2 * half + 1),
                 slider: stats::ShoeSlider::default(),
-                ln_lo: (usize::MAX, 0.0),
-                ln_hi: (usize::MAX, 0.0),
+                // A NaN's bits: no statistic has them, so the first extremes take their log.
+                ln_lo: (u64::MAX, 0.0),
+                ln_hi: (u64::MAX, 0.0),
                 threshold: 0.0,
             },
             runner: None,
@@ -225,11 +221,8 @@ impl OnlineTracker {
         let rmask = self.det.ring.len() - 1;
         line(&self.det.ring[self.n_out & rmask]);
         line(&self.det.ring[self.det.n_t & rmask]);
-        for dq in [&self.det.lo, &self.det.hi] {
-            if let (Some(f), Some(b)) = (dq.front(), dq.back()) {
-                line(f);
-                line(b);
-            }
+        if let Rule::Adaptive { half, .. } = self.det.rule {
+            self.det.ext.prefetch(self.n_out.saturating_sub(half));
         }
         if let Some(r) = &self.runner {
             r.prefetch();
@@ -252,8 +245,7 @@ impl OnlineTracker {
         line(&self.det.rule);
         line(&self.det.n_t);
         line(&self.det.ring);
-        line(&self.det.lo);
-        line(&self.det.hi);
+        line(&self.det.ext);
         line(&self.det.slider);
         line(&self.det.ln_hi);
         line(&self.runner);
@@ -439,57 +431,30 @@ impl OnlineTracker {
                     None => k + half,
                 };
                 self.ensure_stat(j_hi, n_final);
-                while self.det.n_pushed <= j_hi {
-                    let j = self.det.n_pushed;
-                    // The extremes of the statistic itself: the logarithm is monotone, so the
-                    // log of the quietest is the quietest log the batch detector takes.
-                    let v = self.stat_at(j);
-                    while let Some(&b) = self.det.lo.back() {
-                        if v <= self.stat_at(b) {
-                            self.det.lo.pop_back();
-                        } else {
-                            break;
-                        }
-                    }
-                    self.det.lo.push_back(j);
-                    while let Some(&b) = self.det.hi.back() {
-                        if v >= self.stat_at(b) {
-                            self.det.hi.pop_back();
-                        } else {
-                            break;
-                        }
-                    }
-                    self.det.hi.push_back(j);
-                    self.det.n_pushed += 1;
+                let det = &mut self.det;
+                let ring = &det.ring;
+                let value = |j: usize| ring[j & (ring.len() - 1)];
+                while det.ext.len() <= j_hi {
+                    det.ext.push(value(det.ext.len()), value);
                 }
-                for dq in [&mut self.det.lo, &mut self.det.hi] {
-                    while let Some(&f) = dq.front() {
-                        if f + half < k {
-                            dq.pop_front();
-                        } else {
-                            break;
-                        }
-                    }
-                }
-                let (Some(&l), Some(&h)) = (self.det.lo.front(), self.det.hi.front()) else {
-                    return false;
-                };
+                let [lo, hi] = det.ext.extremes(k.saturating_sub(half), j_hi, value);
+                // The logarithm is monotone, so the log of the quietest is the quietest log
+                // the batch detector takes.
                 let mut moved = false;
-                if self.det.ln_lo.0 != l {
-                    self.det.ln_lo = (l, adaptive::log_stat(self.stat_at(l)));
+                if det.ln_lo.0 != lo.to_bits() {
+                    det.ln_lo = (lo.to_bits(), adaptive::log_stat(lo));
                     moved = true;
                 }
-                if self.det.ln_hi.0 != h {
-                    self.det.ln_hi = (h, adaptive::log_stat(self.stat_at(h)));
+                if det.ln_hi.0 != hi.to_bits() {
+                    det.ln_hi = (hi.to_bits(), adaptive::log_stat(hi));
                     moved = true;
                 }
                 // The threshold is a function of the two extremes only: its `exp` is taken
                 // again when one of them moves, not per sample.
                 if moved {
-                    self.det.threshold =
-                        adaptive::threshold_between(self.det.ln_lo.1, self.det.ln_hi.1, &bounds);
+                    det.threshold = adaptive::threshold_between(det.ln_lo.1, det.ln_hi.1, &bounds);
                 }
-                self.stat_at(k) < self.det.threshold
+                value(k) < det.threshold
             }
         }
     }

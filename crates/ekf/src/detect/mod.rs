@@ -6,6 +6,7 @@
 //! sample) instead of pyshoe's non-overlapping blocks.
 
 pub(crate) mod adaptive;
+pub(crate) mod extremes;
 pub(crate) mod stats;
 
 pub use adaptive::{AdaptiveConfig, adaptive_threshold};
