@@ -12,7 +12,9 @@
 # the 6.25 ms packet period, as independent devices' are; see the generator's docs),
 # REF=1 to measure the host's speed before and after the series with the tracker reference
 # (`cargo bench -p ekf --bench throughput -- daemon/online_640hz_1000_devices`; this 2-vCPU
-# VM's speed follows its neighbours, and a series is only comparable beside its reference),
+# VM's speed follows its neighbours, and a series is only comparable beside its reference;
+# REF_BIN=path runs that bench from a fixed build's binary instead, e.g. an older commit's
+# `target/release/deps/throughput-*`, so that references stay comparable across builds),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
 # (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
 # pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,
@@ -53,8 +55,13 @@ echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detecto
 reference() {
   [ "${REF:-0}" = 1 ] || return 0
   local r
-  r=$({ cargo bench --locked -q -p ekf --bench throughput -- 'daemon/online_640hz_1000_devices$' \
-    2>/dev/null || true; } | grep thrpt | head -1 | sed 's/.*\[//; s/\]//' || true)
+  if [ -n "${REF_BIN:-}" ]; then
+    r=$({ "$REF_BIN" --bench 'daemon/online_640hz_1000_devices$' 2>/dev/null || true; } \
+      | grep thrpt | head -1 | sed 's/.*\[//; s/\]//' || true)
+  else
+    r=$({ cargo bench --locked -q -p ekf --bench throughput -- 'daemon/online_640hz_1000_devices$' \
+      2>/dev/null || true; } | grep thrpt | head -1 | sed 's/.*\[//; s/\]//' || true)
+  fi
   echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
 }
 reference before
