@@ -6,7 +6,8 @@
 //! of the first block and a prefix of the second. Prefix extremes are kept as the values are
 //! pushed, suffix extremes are computed once per block when it is complete. Unlike the monotone
 //! deques this replaces, no step depends on comparisons whose outcome the branch predictor
-//! cannot guess (those were a quarter of the online tracker's own time at a thousand devices).
+//! cannot guess (those were about a third of `OnlineTracker::process`'s own time at a thousand
+//! devices).
 //! The extremes are the same values (a minimum is exact), so the threshold is bit for bit the
 //! batch detector's.
 

@@ -193,8 +193,9 @@ pub struct ImuValues<'a> {
     pub accel_mps2: [f64; 3],
 }
 
-/// Clears `out` and writes the encapsulation and a `std_msgs/Header`, padded to the 8-byte
-/// alignment of the doubles that follow (`body` bytes of them, reserved).
+/// Appends the encapsulation and a `std_msgs/Header` to `out`, padded to the 8-byte alignment
+/// (counted from the message's start) of the doubles that follow (`body` bytes of them,
+/// reserved).
 fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
     out.reserve(4 + 8 + 4 + frame_id.len() + 8 + body);
     // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
