@@ -20,6 +20,10 @@ use crate::detect::{self, Detector, adaptive, stats};
 use crate::track::{self, Runner, TrackConfig, TrackReport};
 use crate::{Error, ImuSample, NavState};
 
+/// Longest detector window, adaptive span or alignment window the online tracker takes, in
+/// samples (27 min at 640 Hz): its rings hold that span per device.
+pub const MAX_SPAN_SAMPLES: usize = 1 << 20;
+
 /// The state returned per sample: position (m), velocity (m/s), attitude and stance flag.
 pub type PoseOut = NavState;
 
@@ -153,6 +157,20 @@ impl OnlineTracker {
             Rule::Adaptive { half, .. } => half,
             _ => 0,
         };
+        // The rings are sized by these spans: a configuration (from a file or Python) asking
+        // for hours of look-ahead is refused here rather than allocated per device.
+        for (what, n) in [
+            ("detector window", w),
+            ("adaptive span", half.saturating_mul(2)),
+            ("alignment window", n_align),
+        ] {
+            if n > MAX_SPAN_SAMPLES {
+                return Err(Error::Config(format!(
+                    "{what} of {n} samples at {rate_hz} Hz is longer than the online tracker's \
+                     {MAX_SPAN_SAMPLES} samples"
+                )));
+            }
+        }
         let look = match rule {
             Rule::GyroNorm(_) => 0,
             _ => (half + w - w / 2 - 1).max(w - 1),

@@ -232,3 +232,27 @@ fn zero_specific_force_at_start_is_an_error_not_a_panic() {
     }
     assert!(matches!(err, Some(Error::Config(_))), "{err:?}");
 }
+
+#[test]
+fn spans_longer_than_the_online_limit_are_refused_not_allocated() {
+    use ekf::detect::AdaptiveConfig;
+    let mut cfg = TrackConfig::default();
+    cfg.detector = Detector::Adaptive(AdaptiveConfig {
+        span: 1e12,
+        ..AdaptiveConfig::default()
+    });
+    let e = OnlineTracker::new(&cfg, 640.0).err().expect("refused");
+    assert!(matches!(e, Error::Config(_)), "{e}");
+    assert!(e.to_string().contains("adaptive span"), "{e}");
+    let mut cfg = TrackConfig::default();
+    cfg.align_window = 1e300;
+    let e = OnlineTracker::new(&cfg, 640.0).err().expect("refused");
+    assert!(e.to_string().contains("alignment window"), "{e}");
+    // The longest accepted span still builds (the limit is in samples, not seconds).
+    let mut cfg = TrackConfig::default();
+    cfg.detector = Detector::Adaptive(AdaptiveConfig {
+        span: 60.0,
+        ..AdaptiveConfig::default()
+    });
+    assert!(OnlineTracker::new(&cfg, 640.0).is_ok());
+}
