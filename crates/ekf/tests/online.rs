@@ -236,23 +236,24 @@ fn zero_specific_force_at_start_is_an_error_not_a_panic() {
 #[test]
 fn spans_longer_than_the_online_limit_are_refused_not_allocated() {
     use ekf::detect::AdaptiveConfig;
-    let mut cfg = TrackConfig::default();
-    cfg.detector = Detector::Adaptive(AdaptiveConfig {
-        span: 1e12,
-        ..AdaptiveConfig::default()
-    });
-    let e = OnlineTracker::new(&cfg, 640.0).err().expect("refused");
+    let adaptive = |span: f64| TrackConfig {
+        detector: Detector::Adaptive(AdaptiveConfig {
+            span,
+            ..AdaptiveConfig::default()
+        }),
+        ..TrackConfig::default()
+    };
+    let e = OnlineTracker::new(&adaptive(1e12), 640.0)
+        .err()
+        .expect("refused");
     assert!(matches!(e, Error::Config(_)), "{e}");
     assert!(e.to_string().contains("adaptive span"), "{e}");
-    let mut cfg = TrackConfig::default();
-    cfg.align_window = 1e300;
+    let cfg = TrackConfig {
+        align_window: 1e300,
+        ..TrackConfig::default()
+    };
     let e = OnlineTracker::new(&cfg, 640.0).err().expect("refused");
     assert!(e.to_string().contains("alignment window"), "{e}");
-    // The longest accepted span still builds (the limit is in samples, not seconds).
-    let mut cfg = TrackConfig::default();
-    cfg.detector = Detector::Adaptive(AdaptiveConfig {
-        span: 60.0,
-        ..AdaptiveConfig::default()
-    });
-    assert!(OnlineTracker::new(&cfg, 640.0).is_ok());
+    // A long but sane span still builds (the limit is in samples, not seconds).
+    assert!(OnlineTracker::new(&adaptive(60.0), 640.0).is_ok());
 }
