@@ -15,6 +15,9 @@
 # VM's speed follows its neighbours, and a series is only comparable beside its reference;
 # REF_BIN=path runs that bench from a fixed build's binary instead, e.g. an older commit's
 # `target/release/deps/throughput-*`, so that references stay comparable across builds),
+# TRANSPORT=udp to send over loopback UDP (`--source udp:…`, one socket per receiver) instead of
+# TCP (UDP sends no acknowledgements, so the daemon's core does less kernel work per read; a
+# datagram the socket buffer cannot take is dropped and shows as missing samples),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
 # (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
 # pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,
@@ -51,7 +54,7 @@ else
   PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}; transport=${TRANSPORT:-tcp}"
 reference() {
   [ "${REF:-0}" = 1 ] || return 0
   local r
@@ -69,20 +72,26 @@ printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s\n' N samples/s lossless cpu_core
 PORT=7790
 for N in "${NS[@]}"; do
   PORT=$((PORT + 1))
+  SRC="tcp-listen:127.0.0.1:$PORT"; UDP_ARGS=()
+  case "${TRANSPORT:-tcp}" in
+    tcp) ;;
+    udp) SRC="udp:127.0.0.1:$PORT"; UDP_ARGS=(--udp) ;;
+    *) echo "TRANSPORT must be tcp or udp" >&2; exit 2 ;;
+  esac
   REC_ARGS=(--record "$WORK/load.mcap")
   [ "${RECORD:-1}" = 0 ] && REC_ARGS=()
   # The daemon runs a little longer than the generator so that the tail is processed.
   ENV_D=()
   [ "${HUGEPAGES:-0}" = 1 ] && ENV_D=(env GLIBC_TUNABLES=glibc.malloc.hugetlb=1)
   "${PIN_D[@]}" "${ENV_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
-    "$BIN" run --quiet --source "tcp-listen:127.0.0.1:$PORT" --calibration "$CAL" --track \
+    "$BIN" run --quiet --source "$SRC" --calibration "$CAL" --track \
     --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
     > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &
   DPID=$!
   sleep 0.5
   SYNC_ARGS=()
   [ "${SYNC:-0}" = 1 ] && SYNC_ARGS=(--synchronous)
-  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" --gaits "${GAITS:-16}" "${SYNC_ARGS[@]}" \
+  "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" --gaits "${GAITS:-16}" "${SYNC_ARGS[@]}" "${UDP_ARGS[@]}" \
     2> "$WORK/gen.txt"
   wait "$DPID"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'

@@ -1,6 +1,8 @@
 //! Load generator for the daemon benchmark (`benches/daemon_load.sh`): N simulated devices at
 //! 640 samples/s, spread over R receivers, each receiver one TCP connection to a daemon listening
-//! with `--source tcp-listen:…`.
+//! with `--source tcp-listen:…`, or with `--udp` one UDP socket sending datagrams of whole USB
+//! frames to a daemon on `--source udp:…` (UDP drops what a full socket buffer cannot take; the
+//! daemon then reports the missing samples as gaps, and the benchmark as loss).
 //!
 //! The firmware model's `walk` is simulated once (clean channel) and its USB frames are
 //! re-addressed for every device as they are sent, so that generating 1000 devices costs an
@@ -23,7 +25,7 @@
 //! the devices in turn. `--gaits 1` is the lock-step worst case.
 
 use std::io::Write;
-use std::net::TcpStream;
+use std::net::{TcpStream, UdpSocket};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
@@ -51,6 +53,56 @@ struct Args {
     /// turn; 1: every device walks in step.
     #[arg(long, default_value_t = 16)]
     gaits: usize,
+    /// Send UDP datagrams (one socket per receiver) instead of TCP.
+    #[arg(long)]
+    udp: bool,
+}
+
+/// Largest datagram sent (bytes), below the 65 507 of UDP over IPv4.
+const MAX_DATAGRAM: usize = 60_000;
+
+/// Where one receiver's bytes go.
+enum Link {
+    Tcp(TcpStream),
+    /// Each datagram holds whole frames, as a network receiver would send them.
+    Udp(UdpSocket),
+}
+
+impl Link {
+    fn open(addr: &str, udp: bool) -> Result<Self> {
+        if udp {
+            let s = UdpSocket::bind("127.0.0.1:0")?;
+            s.connect(addr).with_context(|| format!("UDP to {addr}"))?;
+            Ok(Link::Udp(s))
+        } else {
+            let s = TcpStream::connect(addr).with_context(|| format!("connecting {addr}"))?;
+            s.set_nodelay(true)?;
+            Ok(Link::Tcp(s))
+        }
+    }
+
+    fn send(&mut self, buf: &[u8]) -> Result<()> {
+        match self {
+            Link::Tcp(s) => s.write_all(buf)?,
+            Link::Udp(s) => {
+                let mut rest = buf;
+                while !rest.is_empty() {
+                    // Cut after the last frame delimiter (0) that fits.
+                    let cut = if rest.len() <= MAX_DATAGRAM {
+                        rest.len()
+                    } else {
+                        rest[..MAX_DATAGRAM]
+                            .iter()
+                            .rposition(|&b| b == 0)
+                            .map_or(MAX_DATAGRAM, |i| i + 1)
+                    };
+                    s.send(&rest[..cut])?;
+                    rest = &rest[cut..];
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The walk scenario's stride period (s), around which the gaits' cadences are spread.
@@ -161,9 +213,12 @@ fn encode_for(f: &Template, d: &Device, out: &mut Vec<u8>) -> Result<()> {
     Ok(())
 }
 
-fn send(addr: &str, tpls: &[Vec<Template>], devices: Vec<Device>, start: Instant) -> Result<u64> {
-    let mut sock = TcpStream::connect(addr).with_context(|| format!("connecting {addr}"))?;
-    sock.set_nodelay(true)?;
+fn send(
+    mut sock: Link,
+    tpls: &[Vec<Template>],
+    devices: Vec<Device>,
+    start: Instant,
+) -> Result<u64> {
     let mut next = vec![0usize; devices.len()];
     let mut buf = Vec::with_capacity(1 << 16);
     let mut sent = 0u64;
@@ -183,7 +238,7 @@ fn send(addr: &str, tpls: &[Vec<Template>], devices: Vec<Device>, start: Instant
             left |= next[i] < tpl.len();
         }
         if !buf.is_empty() {
-            sock.write_all(&buf)?;
+            sock.send(&buf)?;
             sent += buf.len() as u64;
         }
         if !left {
@@ -247,14 +302,21 @@ fn main() -> Result<()> {
         },
         a.connect
     );
+    if a.udp {
+        eprintln!("loadgen: over UDP, {MAX_DATAGRAM} B datagrams at most");
+    }
     let tpl = std::sync::Arc::new(tpls);
+    // Every link is open before the clock starts, so that no receiver starts late.
+    let links = (0..receivers)
+        .map(|_| Link::open(&a.connect, a.udp))
+        .collect::<Result<Vec<_>>>()?;
     let start = Instant::now();
     let handles: Vec<_> = per_rx
         .into_iter()
-        .map(|devs| {
-            let addr = a.connect.clone();
+        .zip(links)
+        .map(|(devs, link)| {
             let tpl = tpl.clone();
-            std::thread::spawn(move || send(&addr, &tpl, devs, start))
+            std::thread::spawn(move || send(link, &tpl, devs, start))
         })
         .collect();
     let mut total = 0;
