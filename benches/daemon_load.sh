@@ -16,8 +16,9 @@
 # REF_BIN=path runs that bench from a fixed build's binary instead, e.g. an older commit's
 # `target/release/deps/throughput-*`, so that references stay comparable across builds),
 # TRANSPORT=udp to send over loopback UDP (`--source udp:…`, one socket per receiver) instead of
-# TCP (UDP sends no acknowledgements, so the daemon's core does less kernel work per read; a
-# datagram the socket buffer cannot take is dropped and shows as missing samples),
+# TCP (no acknowledgements from the daemon's core, yet the same CPU within the noise at 1000
+# devices, BENCHMARKS.md; a datagram the socket buffer cannot take is dropped and shows as
+# missing samples),
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
 # (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
 # pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,

@@ -197,7 +197,7 @@ pub struct ImuValues<'a> {
 /// (counted from the message's start) of the doubles that follow (`body` bytes of them,
 /// reserved).
 fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
-    out.reserve(4 + 8 + 4 + frame_id.len() + 8 + body);
+    out.reserve(len_bound(frame_id, body));
     // Encapsulation header: CDR little-endian, options 0. Alignment counts from after it.
     let start = out.len() + 4;
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
@@ -210,6 +210,23 @@ fn encode_header(stamp: Time, frame_id: &str, body: usize, out: &mut Vec<u8>) {
     while !(out.len() - start).is_multiple_of(8) {
         out.push(0);
     }
+}
+
+/// At least the CDR length of a message with a header of `frame_id` and `body` bytes of
+/// doubles (the encapsulation, stamp, string length, string with its NUL and up to 7 bytes of
+/// padding).
+fn len_bound(frame_id: &str, body: usize) -> usize {
+    4 + 8 + 4 + frame_id.len() + 8 + body
+}
+
+/// At least the length [`encode_imu_without_orientation`] appends for `v`.
+pub(crate) fn imu_len_bound(v: &ImuValues<'_>) -> usize {
+    len_bound(v.frame_id, 37 * 8)
+}
+
+/// At least the length [`encode_pose`] appends for `v`.
+pub(crate) fn pose_len_bound(v: &PoseValues<'_>) -> usize {
+    len_bound(v.frame_id, 7 * 8)
 }
 
 /// The values of a `geometry_msgs/msg/PoseStamped`, for [`encode_pose`].

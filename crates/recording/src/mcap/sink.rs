@@ -239,8 +239,8 @@ impl<W: Write> McapSink<W> {
     }
 
     /// Appends a message whose data `encode` appends straight to the chunk (about `len_hint`
-    /// bytes: no copy of the message), closing the chunk first when it is full. `channel_id`
-    /// must come from [`add_channel`](Self::add_channel).
+    /// bytes, reserved with the record header: no copy of the message), closing the chunk first
+    /// when it is full. `channel_id` must come from [`add_channel`](Self::add_channel).
     pub(crate) fn write_message_with(
         &mut self,
         channel_id: u16,

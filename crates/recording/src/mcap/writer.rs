@@ -289,33 +289,13 @@ impl<W: Write> Recorder<W> {
         self.raw_channels
             .insert(receiver, (channel_id, sequence.wrapping_add(1)));
         self.stats.raw_bytes += bytes.len() as u64;
-        self.put(channel_id, sequence, log_ns, Some(bytes))
+        self.put_with(channel_id, sequence, log_ns, bytes.len(), |r| {
+            r.extend_from_slice(bytes)
+        })
     }
 
-    /// Writes one message from `self.buf` (or `data`) and applies the flush timer.
-    fn put(
-        &mut self,
-        channel_id: u16,
-        sequence: u32,
-        log_ns: u64,
-        data: Option<&[u8]>,
-    ) -> Result<()> {
-        match data {
-            Some(d) => self.put_with(channel_id, sequence, log_ns, d.len(), |r| {
-                r.extend_from_slice(d)
-            }),
-            None => {
-                let buf = std::mem::take(&mut self.buf);
-                let res = self.put_with(channel_id, sequence, log_ns, buf.len(), |r| {
-                    r.extend_from_slice(&buf)
-                });
-                self.buf = buf;
-                res
-            }
-        }
-    }
-
-    /// [`put`](Self::put) with the data encoded by `encode` straight into the chunk.
+    /// Writes one message, its data (about `len_hint` bytes) appended by `encode` straight to
+    /// the open chunk, and applies the flush timer.
     fn put_with(
         &mut self,
         channel_id: u16,
@@ -422,9 +402,15 @@ impl<W: Write> Recorder<W> {
         self.put_buf(channel_id, log_ns, sequence)
     }
 
-    /// Writes the message encoded in `self.buf` on `channel_id`.
+    /// Writes the message encoded in `self.buf` (by a serializer that fills a buffer of its
+    /// own) on `channel_id`.
     fn put_buf(&mut self, channel_id: u16, log_ns: u64, sequence: u32) -> Result<()> {
-        self.put(channel_id, sequence, log_ns, None)
+        let buf = std::mem::take(&mut self.buf);
+        let res = self.put_with(channel_id, sequence, log_ns, buf.len(), |r| {
+            r.extend_from_slice(&buf)
+        });
+        self.buf = buf;
+        res
     }
 
     /// Records an IMU sample of device `address` on `/imu/<addr>/imu`. `sequence` is the radio
@@ -449,7 +435,8 @@ impl<W: Write> Recorder<W> {
         values: &ros2::ImuValues<'_>,
     ) -> Result<()> {
         let channel_id = self.device_channel(device.into(), Kind::Imu)?;
-        self.put_with(channel_id, sequence, log_ns, 360, |r| {
+        let len = ros2::imu_len_bound(values);
+        self.put_with(channel_id, sequence, log_ns, len, |r| {
             ros2::encode_imu_without_orientation(values, r)
         })
     }
@@ -463,7 +450,8 @@ impl<W: Write> Recorder<W> {
         values: &ros2::PoseValues<'_>,
     ) -> Result<()> {
         let channel_id = self.device_channel(device.into(), Kind::Pose)?;
-        self.put_with(channel_id, sequence, log_ns, 100, |r| {
+        let len = ros2::pose_len_bound(values);
+        self.put_with(channel_id, sequence, log_ns, len, |r| {
             ros2::encode_pose(values, r)
         })
     }
@@ -527,7 +515,7 @@ impl<W: Write> Recorder<W> {
         })?;
         let sequence = self.stats_sequence;
         self.stats_sequence = self.stats_sequence.wrapping_add(1);
-        self.put(channel_id, sequence, log_ns, None)
+        self.put_buf(channel_id, log_ns, sequence)
     }
 
     /// Writes a metadata record (closes the open chunk, like every metadata write).
