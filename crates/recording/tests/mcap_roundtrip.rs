@@ -376,14 +376,16 @@ fn garbage_between_chunks_is_skipped_by_resynchronising() {
     write_all(&mut rec, &frames);
     rec.finish().unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    // Zero a span in the middle: the record there gets opcode 0, which is invalid.
+    // Zero 2 KiB in the middle: longer than a chunk with its message index (≈ 1.2 KiB here),
+    // so at least one chunk loses its opcode (0 is invalid). A shorter span can fall inside a
+    // message index alone, which the scanner rightly does not need.
     let mut damaged = bytes.clone();
     let mid = bytes.len() / 2;
-    damaged[mid - 100..mid + 100].fill(0);
+    damaged[mid - 1024..mid + 1024].fill(0);
     let bad = dir.path().join("bad.mcap");
     std::fs::write(&bad, &damaged).unwrap();
     let back = mcap::read_raw(&bad).unwrap();
-    assert!(back.scan.data_lost && back.scan.has_errors());
+    assert!(back.scan.data_lost && back.scan.has_errors(), "{:?}", back.scan);
     assert!(
         back.frames.len() > frames.len() / 2 + 100,
         "{}",

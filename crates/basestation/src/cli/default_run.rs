@@ -14,7 +14,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use nalgebra::Vector3;
-use recording::mcap::SessionInfo;
+use recording::mcap::{RecorderOptions, SessionInfo};
 use recording::{ReadOptions, Recording};
 
 use crate::daemon::feed::Feed;
@@ -115,6 +115,7 @@ pub fn run() -> Result<ExitCode> {
     let (feed, rx) = Feed::new(4096, super::run::stop_flag());
     let station = Station::new(
         Some(mcap.clone()),
+        RecorderOptions::default(),
         &session,
         true,
         Some((&cal_text, &s(&cal))),

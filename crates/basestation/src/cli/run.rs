@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use recording::Recording;
-use recording::mcap::SessionInfo;
+use recording::mcap::{RecorderOptions, SessionInfo};
 
 use crate::daemon::engine::{Engine, StreamState};
 use crate::daemon::feed::Feed;
@@ -26,6 +26,13 @@ pub struct Args {
     /// Record everything (raw USB bytes and decoded samples) to this MCAP file.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// zstd level of the recording's chunks, −7 … 19. Negative levels are zstd's fast modes:
+    /// the default −3 took about a tenth off the CPU of a 1000-device replay with tracking and
+    /// recording, against level 1, for a 3 % larger file. Higher levels give smaller files for
+    /// more CPU. Any zstd reader reads them all.
+    #[arg(long, default_value_t = RecorderOptions::default().compression_level,
+          value_parser = clap::value_parser!(i32).range(-7..=19), allow_hyphen_values = true)]
+    pub zstd_level: i32,
     /// Write each device's decoded samples as CSV into this directory at the end.
     #[arg(long)]
     pub csv_dir: Option<PathBuf>,
@@ -382,6 +389,10 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .zip(args.calibration.as_ref().and_then(|p| p.to_str()));
     let station = Station::new(
         args.record.clone(),
+        RecorderOptions {
+            compression_level: args.zstd_level,
+            ..RecorderOptions::default()
+        },
         &session,
         args.csv_dir.is_some(),
         cal_meta,

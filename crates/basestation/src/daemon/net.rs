@@ -5,11 +5,10 @@ use std::io::{ErrorKind, Read};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::time::Duration;
 
-use super::feed::Feed;
+use super::feed::{Feed, StreamId};
 
-/// Reads one TCP connection until it closes.
-fn read_tcp(feed: &Feed, mut conn: TcpStream, label: String) {
-    let id = feed.open(label);
+/// Reads one TCP connection, stream `id`, until it closes.
+fn read_tcp(feed: &Feed, mut conn: TcpStream, id: StreamId) {
     let _ = conn.set_read_timeout(Some(Duration::from_millis(200)));
     let mut buf = vec![0u8; 16 * 1024];
     let reason = loop {
@@ -33,13 +32,13 @@ fn read_tcp(feed: &Feed, mut conn: TcpStream, label: String) {
 /// `tcp:HOST:PORT`: one connection to a network receiver.
 pub fn connect(feed: Feed, addr: String) {
     match TcpStream::connect(&addr) {
-        Ok(conn) => read_tcp(&feed, conn, format!("tcp:{addr}")),
+        Ok(conn) => read_tcp(&feed, conn, feed.open(format!("tcp:{addr}"))),
         Err(e) => feed.notice(format!("tcp:{addr}: cannot connect: {e}")),
     }
 }
 
 /// `tcp-listen:ADDR`: accepts connections until the daemon stops; each gets its own thread
-/// and stream.
+/// and stream, numbered in the order they were accepted.
 pub fn listen(feed: Feed, addr: SocketAddr) {
     let listener = match TcpListener::bind(addr) {
         Ok(l) => l,
@@ -55,8 +54,11 @@ pub fn listen(feed: Feed, addr: SocketAddr) {
             Ok((conn, peer)) => {
                 let _ = conn.set_nonblocking(false);
                 let _ = conn.set_nodelay(true);
+                // Opened here, not in the reader thread, so that streams are numbered in
+                // accept order rather than in the order their threads happen to start.
+                let id = feed.open(format!("tcp {peer}"));
                 let f = feed.clone();
-                std::thread::spawn(move || read_tcp(&f, conn, format!("tcp {peer}")));
+                std::thread::spawn(move || read_tcp(&f, conn, id));
             }
             Err(e) if e.kind() == ErrorKind::WouldBlock => {
                 std::thread::sleep(Duration::from_millis(20));

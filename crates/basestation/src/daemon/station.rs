@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use pipeline::{Event, RecordingBuilder};
-use recording::mcap::{DeviceId, SessionInfo, TempSensor};
+use recording::mcap::{DeviceId, RecorderOptions, SessionInfo, TempSensor};
 use serde::Serialize;
 
 use super::engine::Sink;
@@ -105,9 +105,11 @@ pub struct Station {
 }
 
 impl Station {
-    /// A station recording to `record` (if given) and collecting samples (if `collect`).
+    /// A station recording to `record` (if given, with `rec_opts`) and collecting samples (if
+    /// `collect`).
     pub fn new(
         record: Option<PathBuf>,
+        rec_opts: RecorderOptions,
         session: &SessionInfo,
         collect: bool,
         calibration: Option<(&str, &str)>,
@@ -118,7 +120,7 @@ impl Station {
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
         let writer = match &record {
-            Some(p) => Some(Writer::start(p, session, calibration, true)?),
+            Some(p) => Some(Writer::start(p, rec_opts, session, calibration, true)?),
             None => None,
         };
         Ok(Self {

@@ -137,11 +137,12 @@ impl Writer {
     /// `wait_when_full`: replays and fast simulations wait for the writer instead of dropping.
     pub fn start(
         path: &Path,
+        opts: RecorderOptions,
         session: &SessionInfo,
         calibration: Option<(&str, &str)>,
         wait_when_full: bool,
     ) -> Result<Self> {
-        let mut rec = Recorder::create(path, session, RecorderOptions::default())
+        let mut rec = Recorder::create(path, session, opts)
             .with_context(|| format!("creating recording {}", path.display()))?;
         if let Some((text, source)) = calibration {
             rec.write_calibration(text, Some(source))?;

@@ -456,7 +456,8 @@ pub fn recover(input: &Path, output: &Path, opts: &RecorderOptions) -> Result<Re
     };
     let mut w = WriteOptions::new()
         .compression(Some(Compression::Zstd))
-        .compression_level(opts.compression_level)
+        // The `mcap` crate's writer takes standard levels only.
+        .compression_level(u32::try_from(opts.compression_level).unwrap_or(1))
         .compression_threads(0)
         .chunk_size(Some(opts.chunk_size))
         .library(format!(

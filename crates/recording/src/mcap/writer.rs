@@ -27,10 +27,12 @@ pub struct RecorderOptions {
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
     pub flush_interval_ns: u64,
-    /// zstd level. Default 1, zstd's fastest standard level: the daemon records hundreds of
-    /// devices at once (against level 3 its CPU per sample fell from 4.4 to 3.3 µs at 200
-    /// devices, BENCHMARKS.md), for a slightly larger file.
-    pub compression_level: u32,
+    /// zstd level, −7 … 19 (negative levels are zstd's fast modes; any zstd reader reads them).
+    /// Default −3: the daemon records a thousand devices on one core, and against level 1 a
+    /// replay of 1000 devices with tracking and recording took 5–10 % less CPU for a file 3 %
+    /// larger (BENCHMARKS.md); level 1 had already taken it from 4.4 to 3.3 µs per sample
+    /// against level 3 at 200 devices.
+    pub compression_level: i32,
 }
 
 impl Default for RecorderOptions {
@@ -38,7 +40,7 @@ impl Default for RecorderOptions {
         Self {
             chunk_size: 1 << 20,
             flush_interval_ns: 1_000_000_000,
-            compression_level: 1,
+            compression_level: -3,
         }
     }
 }
@@ -212,8 +214,8 @@ impl<W: Write> Recorder<W> {
         let chunk = usize::try_from(opts.chunk_size)
             .unwrap_or(usize::MAX)
             .max(1);
-        let level = i32::try_from(opts.compression_level).unwrap_or(i32::MAX);
-        let mut writer = McapSink::new(sink, &library, chunk, level).map_err(wrap)?;
+        let mut writer =
+            McapSink::new(sink, &library, chunk, opts.compression_level).map_err(wrap)?;
         writer
             .write_metadata(&Metadata {
                 name: META_SESSION.into(),
