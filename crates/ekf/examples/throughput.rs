@@ -7,7 +7,10 @@
 //! ```
 //! An optional second argument sets the repetitions (default 250 × 4,200 samples).
 //! Configurations: `eskf-shoe`, `eskf-adaptive`, `paper`, `online` (default ESKF + adaptive,
-//! pushed sample by sample), `smooth` (ESKF + adaptive + RTS smoother).
+//! pushed sample by sample), `online-640` (the same on the trial's samples taken as 640 Hz, the
+//! daemon's rate), `online-640-every` (that with the covariance propagated every sample,
+//! `cov_step_max_s` 0), `smooth` (ESKF + adaptive + RTS smoother). For instruction counts that
+//! do not depend on the machine's load: `valgrind --tool=callgrind … online-640 20`.
 
 #![allow(clippy::unwrap_used)]
 
@@ -58,12 +61,32 @@ fn main() {
             ..TrackConfig::default()
         },
         "paper" => TrackConfig::paper(),
+        "online-640-every" => TrackConfig {
+            filter: ekf::track::Filter::Eskf(ekf::eskf::EskfConfig {
+                cov_step_max_s: 0.0,
+                ..ekf::eskf::EskfConfig::default()
+            }),
+            ..TrackConfig::default()
+        },
         _ => TrackConfig::default(),
     };
+    let rate = if which.starts_with("online-640") {
+        640.0
+    } else {
+        200.0
+    };
+    // Times scaled so that the trial's samples come at `rate`.
+    let imu: Vec<ImuSample> = imu
+        .iter()
+        .map(|s| ImuSample {
+            t: s.t * 200.0 / rate,
+            ..*s
+        })
+        .collect();
     let t0 = std::time::Instant::now();
     let n = match which.as_str() {
-        "online" => {
-            let mut trk = OnlineTracker::new(&cfg, 200.0).unwrap();
+        "online" | "online-640" | "online-640-every" => {
+            let mut trk = OnlineTracker::new(&cfg, rate).unwrap();
             let mut n = 0usize;
             for s in &imu {
                 if let Some(st) = trk.push_sample(black_box(s)).unwrap() {

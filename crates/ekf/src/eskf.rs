@@ -49,6 +49,13 @@ pub struct EskfConfig {
     pub zaru_std: Option<f64>,
     /// Magnetometer heading updates while the field is undisturbed, or `None` for off.
     pub mag: Option<MagConfig>,
+    /// Longest time (s) whose covariance propagation is taken in one step between measurement
+    /// updates; 0 propagates it every sample. The navigation state is always integrated every
+    /// sample; only P waits, and its transitions over the wait are summed (first order, as a
+    /// filter at 1/`cov_step_max_s` Hz would take them). Every update first applies what waits,
+    /// so where updates come every sample (stance) nothing changes. Default 1/160 s: groups of
+    /// 4 samples during swing at 640 Hz, and none at 200 Hz, where two samples are longer.
+    pub cov_step_max_s: f64,
 }
 
 impl Default for EskfConfig {
@@ -72,6 +79,7 @@ impl Default for EskfConfig {
             zupt_std: 0.01,
             zaru_std: None,
             mag: None,
+            cov_step_max_s: 1.0 / 160.0,
         }
     }
 }
@@ -89,11 +97,40 @@ pub struct Eskf {
     pub acc_bias: Vector3<f64>,
     /// Gyroscope bias (rad/s), subtracted from the measurement.
     pub gyro_bias: Vector3<f64>,
-    /// Error covariance.
-    pub cov: Cov15,
+    /// Error covariance, without the steps in `pending` (see [`Eskf::covariance`]).
+    pub(crate) cov: Cov15,
+    /// Covariance steps the navigation state has taken and `cov` not yet.
+    pending: Pending,
     gravity_n: Vector3<f64>,
     cfg: EskfConfig,
     mag_ref: Option<MagReference>,
+}
+
+/// Summed first-order transitions of the samples whose covariance propagation waits: N = Σ Nᵢ
+/// (the blocks of [`Transition::Step`]) over `dt` = Σ dtᵢ; `dt` 0 when nothing waits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Pending {
+    dt: f64,
+    a_th: Matrix3<f64>,
+    b: Matrix3<f64>,
+}
+
+impl Pending {
+    fn step(&self) -> Transition {
+        Transition::Step {
+            a_th: self.a_th,
+            b: self.b,
+            dt: self.dt,
+        }
+    }
+
+    fn none() -> Self {
+        Self {
+            dt: 0.0,
+            a_th: Matrix3::zeros(),
+            b: Matrix3::zeros(),
+        }
+    }
 }
 
 /// Replaces every column x of `p` by F·x, F = I + N with the ESKF's sparse blocks
@@ -334,9 +371,27 @@ impl Eskf {
             acc_bias: Vector3::zeros(),
             gyro_bias: Vector3::zeros(),
             cov: Cov15::from_diagonal(&d),
+            pending: Pending::none(),
             gravity_n: Vector3::new(0.0, 0.0, -gravity),
             cfg,
             mag_ref: None,
+        }
+    }
+
+    /// The error covariance, with every step the navigation state has taken.
+    pub fn covariance(&self) -> Cov15 {
+        let mut p = self.cov;
+        if self.pending.dt > 0.0 {
+            predict_cov(&self.cfg, &mut p, &self.pending.step());
+        }
+        p
+    }
+
+    /// Applies the covariance steps that wait (see [`EskfConfig::cov_step_max_s`]).
+    pub fn flush_covariance(&mut self) {
+        if self.pending.dt > 0.0 {
+            predict_cov(&self.cfg, &mut self.cov, &self.pending.step());
+            self.pending = Pending::none();
         }
     }
 
@@ -386,19 +441,37 @@ impl Eskf {
         self.vel += a * dt;
 
         // F = I + dt·Fc with Fc blocks: δṗ = δv, δv̇ = −[f_n]×δθ − R δb_a, δθ̇ = −R δb_g.
-        let tr = Transition::Step {
-            a_th: skew(&f_n) * (-dt),
-            b: r * (-dt),
-            dt,
-        };
-        predict_cov(&self.cfg, &mut self.cov, &tr);
-        tr
+        let (a_th, b) = (skew(&f_n) * (-dt), r * (-dt));
+        self.defer(a_th, b, dt);
+        Transition::Step { a_th, b, dt }
+    }
+
+    /// Adds one sample's covariance step to those that wait, applying them first if the sum
+    /// would exceed `cov_step_max_s`, and all of them once it is reached. A step that waits
+    /// alone is applied with its own values, so that P's bits are those of propagating every
+    /// sample whenever groups hold one sample (as at 200 Hz).
+    fn defer(&mut self, a_th: Matrix3<f64>, b: Matrix3<f64>, dt: f64) {
+        let max = self.cfg.cov_step_max_s;
+        if self.pending.dt > 0.0 && self.pending.dt + dt > max * (1.0 + 1e-9) {
+            self.flush_covariance();
+        }
+        if self.pending.dt > 0.0 {
+            self.pending.dt += dt;
+            self.pending.a_th += a_th;
+            self.pending.b += b;
+        } else {
+            self.pending = Pending { dt, a_th, b };
+        }
+        if self.pending.dt >= max * (1.0 - 1e-9) {
+            self.flush_covariance();
+        }
     }
 
     /// Adds the uncertainty of `dt` seconds without inertial data (a long gap in the
     /// recording): velocity and attitude grow as their noise densities integrate, and the
     /// velocity additionally by `vel_std` (m/s) because the motion during the gap is unknown.
     pub fn inflate_for_gap(&mut self, dt: f64, vel_std: f64) -> Transition {
+        self.flush_covariance();
         let tr = Transition::Gap { dt, vel_std };
         predict_cov(&self.cfg, &mut self.cov, &tr);
         tr
@@ -411,6 +484,7 @@ impl Eskf {
 
     /// Update with a measurement y = δx[o..o+3] + noise of variance `var` (per axis).
     fn update3(&mut self, o: usize, y: Vector3<f64>, var: f64) {
+        self.flush_covariance();
         let s = self.cov.fixed_view::<3, 3>(o, o) + Matrix3::identity() * var;
         let Some(s_inv) = s.try_inverse() else {
             return;
@@ -459,6 +533,7 @@ impl Eskf {
 
     /// Update with a scalar measurement y = δx[i] + noise of variance `var`.
     fn update1(&mut self, i: usize, y: f64, var: f64) {
+        self.flush_covariance();
         let s = self.cov[(i, i)] + var;
         if s <= 0.0 {
             return;
@@ -582,5 +657,77 @@ mod tests {
             assert!(err < 1e-14, "seed {seed}: relative error {err:e}");
             assert_eq!(p, p.transpose(), "seed {seed}: not exactly symmetric");
         }
+    }
+
+    /// A swing-then-stance walk at `rate` Hz: `n` samples turning and accelerating, with a ZUPT
+    /// on every sample of each 0.4 s stance out of 1 s; returns the filter.
+    fn walk(cov_step_max_s: f64, rate: f64, n: usize) -> Eskf {
+        let cfg = EskfConfig {
+            cov_step_max_s,
+            ..EskfConfig::default()
+        };
+        let mut e = Eskf::new(UnitQuaternion::identity(), 9.81, cfg);
+        let dt = 1.0 / rate;
+        let mut prev: Option<(Vector3<f64>, Vector3<f64>)> = None;
+        for k in 0..n {
+            let t = k as f64 * dt;
+            let stance = t.fract() < 0.4;
+            let (acc, gyro) = if stance {
+                (Vector3::new(0.0, 0.0, 9.81), Vector3::zeros())
+            } else {
+                (
+                    Vector3::new(3.0 * (7.0 * t).sin(), 1.0, 9.81 + 4.0 * (5.0 * t).cos()),
+                    Vector3::new(2.0 * (3.0 * t).cos(), -1.5, 0.8 * (9.0 * t).sin()),
+                )
+            };
+            e.propagate_from(prev.as_ref().map(|(a, g)| (a, g)), &acc, &gyro, dt);
+            if stance {
+                e.zupt();
+            }
+            prev = Some((acc, gyro));
+        }
+        e
+    }
+
+    #[test]
+    fn steps_that_wait_alone_give_the_per_sample_bits() {
+        // At 200 Hz two samples are longer than 1/160 s: every step waits alone.
+        let (grouped, each) = (walk(1.0 / 160.0, 200.0, 1000), walk(0.0, 200.0, 1000));
+        assert_eq!(grouped.covariance(), each.covariance());
+        assert_eq!((grouped.pos, grouped.vel), (each.pos, each.vel));
+        assert_eq!(grouped.q_nb, each.q_nb);
+    }
+
+    #[test]
+    fn grouped_covariance_steps_stay_close_to_the_per_sample_ones() {
+        // 640 Hz, groups of 4 during swing; stop mid-swing, so that steps are waiting.
+        let n = 640 * 3 + 501;
+        let (grouped, each) = (walk(1.0 / 160.0, 640.0, n), walk(0.0, 640.0, n));
+        assert!(
+            grouped.pending.dt > 0.0,
+            "the test should end with steps waiting"
+        );
+        let (pg, pe) = (grouped.covariance(), each.covariance());
+        assert_eq!(pg, pg.transpose(), "not exactly symmetric");
+        assert!(
+            pg.symmetric_eigenvalues().min() > 0.0,
+            "not positive definite"
+        );
+        // The summed transitions drop the second-order terms of each group (a 160 Hz filter's
+        // discretisation): every standard deviation a user reads stays within 1 % of the
+        // per-sample one, even in this swing of 2 rad/s whose velocity error grows to m/s
+        // between ZUPTs. (Positions over a realistic walk: tests/tracking_cov_steps.rs.)
+        for i in 0..15 {
+            let r = pg[(i, i)].sqrt() / pe[(i, i)].sqrt() - 1.0;
+            assert!(
+                r.abs() < 0.01,
+                "state {i}: standard deviation differs by {r:e}"
+            );
+        }
+        // An update applies what waits first: the covariance it starts from is the same.
+        let mut g = grouped.clone();
+        g.flush_covariance();
+        assert_eq!(g.cov, pg);
+        assert_eq!(g.pending.dt, 0.0);
     }
 }

@@ -209,6 +209,14 @@ pub(crate) fn check_config(cfg: &TrackConfig) -> Result<(), Error> {
             cfg.max_step, cfg.align_window
         )));
     }
+    if let Filter::Eskf(e) = &cfg.filter
+        && !(e.cov_step_max_s.is_finite() && e.cov_step_max_s >= 0.0)
+    {
+        return Err(Error::Config(format!(
+            "cov_step_max_s must be ≥ 0 s (got {})",
+            e.cov_step_max_s
+        )));
+    }
     Ok(())
 }
 
@@ -481,6 +489,12 @@ impl Runner {
     }
 
     fn record(&mut self, trans: Transition, pred: Option<Nominal>) {
+        // The smoother needs every sample's covariance: nothing may wait.
+        if self.log.is_some()
+            && let Stepper::Eskf(e) = &mut self.step
+        {
+            e.flush_covariance();
+        }
         if let (Some(log), Some(e)) = (self.log.as_mut(), self.step.eskf()) {
             log.push(SmoothRecord::new(e, trans, pred.as_ref()));
         }

@@ -385,7 +385,11 @@ fn garbage_between_chunks_is_skipped_by_resynchronising() {
     let bad = dir.path().join("bad.mcap");
     std::fs::write(&bad, &damaged).unwrap();
     let back = mcap::read_raw(&bad).unwrap();
-    assert!(back.scan.data_lost && back.scan.has_errors(), "{:?}", back.scan);
+    assert!(
+        back.scan.data_lost && back.scan.has_errors(),
+        "{:?}",
+        back.scan
+    );
     assert!(
         back.frames.len() > frames.len() / 2 + 100,
         "{}",
