@@ -455,6 +455,9 @@ impl OnlineTracker {
                 while det.ext.len() <= j_hi {
                     det.ext.push(value(det.ext.len()), value);
                 }
+                if n_final.is_some_and(|n| det.ext.len() == n) {
+                    det.ext.seal(value);
+                }
                 let [lo, hi] = det.ext.extremes(k.saturating_sub(half), j_hi, value);
                 // The logarithm is monotone, so the log of the quietest is the quietest log
                 // the batch detector takes.

@@ -23,6 +23,11 @@ pub(crate) struct SlidingExtremes {
     pre: [f64; 2],
     /// Indices `0..n` have been pushed.
     n: usize,
+    /// Once the input has ended ([`seal`](Self::seal)): suffix (min, max) of the open block,
+    /// from index `tail_start` to `n − 1`, for the windows that the end clips.
+    tail: Vec<[f64; 2]>,
+    tail_start: usize,
+    sealed_at: Option<usize>,
 }
 
 impl SlidingExtremes {
@@ -36,6 +41,9 @@ impl SlidingExtremes {
             mask: len - 1,
             pre: [0.0; 2],
             n: 0,
+            tail: Vec::new(),
+            tail_start: 0,
+            sealed_at: None,
         }
     }
 
@@ -66,6 +74,27 @@ impl SlidingExtremes {
         }
     }
 
+    /// The input has ended at the last index pushed: computes the open block's suffix extremes
+    /// once (≤ `block` values), so that the windows the end clips, which lie inside that block,
+    /// are answered without a scan each. Scanning them cost a thousand-device daemon seconds of
+    /// CPU at shutdown. Nothing may be pushed after this.
+    pub(crate) fn seal(&mut self, value: impl Fn(usize) -> f64) {
+        if self.sealed_at == Some(self.n) || self.n == 0 {
+            return;
+        }
+        let last = self.n - 1;
+        self.tail_start = last - last % self.block;
+        self.tail.clear();
+        self.tail.resize(self.n - self.tail_start, [0.0; 2]);
+        let mut acc = [f64::INFINITY, f64::NEG_INFINITY];
+        for i in (self.tail_start..self.n).rev() {
+            let x = value(i);
+            acc = [acc[0].min(x), acc[1].max(x)];
+            self.tail[i - self.tail_start] = acc;
+        }
+        self.sealed_at = Some(self.n);
+    }
+
     /// (min, max) over indices `a..=b`, with `b` the last index pushed and `b − a < block`.
     /// `value` as for [`push`](Self::push).
     pub(crate) fn extremes(&self, a: usize, b: usize, value: impl Fn(usize) -> f64) -> [f64; 2] {
@@ -76,9 +105,11 @@ impl SlidingExtremes {
             [s[0].min(self.pre[0]), s[1].max(self.pre[1])]
         } else if a.is_multiple_of(self.block) {
             self.pre
+        } else if self.sealed_at == Some(self.n) && a >= self.tail_start {
+            self.tail[a - self.tail_start]
         } else {
             // A window inside one block that does not start it: only a window clipped by the
-            // end of the recording (at `finish`), so a scan costs nothing that matters.
+            // end of the recording, which `seal` answers; scanned if it was not called.
             (a..=b).fold([f64::INFINITY, f64::NEG_INFINITY], |acc, i| {
                 let x = value(i);
                 [acc[0].min(x), acc[1].max(x)]
@@ -109,7 +140,11 @@ mod tests {
                 _ => ((i * i * 13) % 101) as f64 * 0.5,
             })
             .collect();
-        for half in [0usize, 1, 2, 7, 63, 203] {
+        // Once without sealing (the clipped end scanned), once sealed (the end's suffixes).
+        for (half, seal) in [0usize, 1, 2, 7, 63, 203]
+            .into_iter()
+            .flat_map(|h| [(h, false), (h, true)])
+        {
             let block = 2 * half + 1;
             let mut e = SlidingExtremes::new(block);
             let value = |i: usize| v[i];
@@ -119,12 +154,15 @@ mod tests {
                 while e.len() <= b {
                     e.push(v[e.len()], value);
                 }
+                if seal && b == v.len() - 1 {
+                    e.seal(value);
+                }
                 let a = k.saturating_sub(half);
                 let got = e.extremes(a, b, value);
                 let w = &v[a..=b];
                 let lo = w.iter().copied().fold(f64::INFINITY, f64::min);
                 let hi = w.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                assert_eq!(got, [lo, hi], "half {half}, k {k}");
+                assert_eq!(got, [lo, hi], "half {half}, sealed {seal}, k {k}");
             }
         }
     }
