@@ -32,7 +32,10 @@
 # the run, in cores) and per device, its peak RSS, and the p50/p99 latency from frame arrival to
 # pose output measured inside the daemon, over the whole run and (steady_p99_ms) for frames
 # arriving 5 s or more after the first pose's (the start allocates every device's state and
-# aligns every tracker at once). The generator (crates/basestation/examples/loadgen.rs)
+# aligns every tracker at once). cpu_cores is the whole run's CPU (start, shutdown and the
+# trackers' final look-ahead included) over the data's duration; steady_cpu is the CPU of the
+# steady middle of the run (5 s after the generator starts to 1 s before its data ends), which
+# is what the load needs for as long as it lasts. The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -69,7 +72,7 @@ reference() {
   echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
 }
 reference before
-printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms
+printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu
 PORT=7790
 for N in "${NS[@]}"; do
   PORT=$((PORT + 1))
@@ -93,8 +96,25 @@ for N in "${NS[@]}"; do
   SYNC_ARGS=()
   [ "${SYNC:-0}" = 1 ] && SYNC_ARGS=(--synchronous)
   "${PIN_G[@]}" "$GEN" --devices "$N" --connect "127.0.0.1:$PORT" --seconds "$SECS" --gaits "${GAITS:-16}" "${SYNC_ARGS[@]}" "${UDP_ARGS[@]}" \
-    2> "$WORK/gen.txt"
+    2> "$WORK/gen.txt" &
+  GPID=$!
+  # The daemon's CPU in the steady middle of the run: from 5 s after the generator started (it
+  # first simulates its walks; the daemon then allocates every device and aligns every tracker)
+  # to 1 s before its data ends, read from /proc (user + system ticks of all its threads).
+  STEADY=-
+  if [ "$SECS" -ge 10 ]; then
+    sleep 5
+    BPID=$(pgrep -P "$DPID" -f basestation | head -1 || true)
+    T0=$(awk '{print $14 + $15}' "/proc/$BPID/stat" 2>/dev/null || echo)
+    sleep $((SECS - 6))
+    T1=$(awk '{print $14 + $15}' "/proc/$BPID/stat" 2>/dev/null || echo)
+    if [ -n "$T0" ] && [ -n "$T1" ]; then
+      STEADY=$(python3 -c "print(f'{($T1 - $T0) / $(getconf CLK_TCK) / ($SECS - 6):.2f}')")
+    fi
+  fi
+  wait "$GPID"
   wait "$DPID"
+  echo "$STEADY" > "$WORK/steady_cpu.txt"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'
 import re, sys
 n, secs, work = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
@@ -118,7 +138,7 @@ samples = sum(counts)
 us = (user + sys_) / max(samples, 1) * 1e6
 print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f} {rss:9.0f} "
       f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9} "
-      f"{steady.group(2) if steady else '-':>13}")
+      f"{steady.group(2) if steady else '-':>13} {open(f'{work}/steady_cpu.txt').read().strip():>11}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
           f"dropped {dropped.group(1) if dropped else 0} bytes, "
