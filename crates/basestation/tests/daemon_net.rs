@@ -135,9 +135,16 @@ fn two_tcp_connections_deliver_every_sample_on_their_own_streams() {
     let stdout = finish(child);
     let got = csvs(dir.path());
     assert_eq!(got.len(), 2, "one CSV per connection's device:\n{stdout}");
-    // Connections are numbered in accept order: the first CSV is the first connection's.
-    assert_same_samples(&got[0], &ea, "first connection");
-    assert_same_samples(&got[1], &eb, "second connection");
+    // Receivers are numbered by whose first frame the processing thread saw first, which the
+    // two reader threads race for: match the CSVs to the connections by their content.
+    let first_is_a = got[0].require("ax").unwrap() == ea.require("ax").unwrap();
+    let (ga, gb) = if first_is_a {
+        (&got[0], &got[1])
+    } else {
+        (&got[1], &got[0])
+    };
+    assert_same_samples(ga, &ea, "first connection");
+    assert_same_samples(gb, &eb, "second connection");
     assert!(
         stdout.contains("0 frames dropped by the decoder"),
         "{stdout}"
