@@ -1,7 +1,9 @@
 //! The ESKF's grouped covariance steps (`EskfConfig::cov_step_max_s`, default 1/160 s: four
-//! samples at a time during swing at 640 Hz) on the firmware model's walk with the sensors'
-//! systematic errors set to zero (what calibration gives): the trajectory must be the one of
-//! propagating the covariance every sample, to well below the walk's own errors. (With the
+//! samples at a time during swing at 640 Hz) and its spaced stance updates
+//! (`EskfConfig::zupt_min_interval_s`, default 1/320 s: every other stance sample at 640 Hz) on
+//! the firmware model's walk with the sensors' systematic errors set to zero (what calibration
+//! gives): the trajectory must be the one of propagating the covariance and updating every
+//! sample, to well below the walk's own errors. (With the
 //! calibrated default run the two differed by 0.15 mm at most over 61.5 m. On uncalibrated
 //! data, whose velocity error reaches m/s before each ZUPT, they differ by decimetres, within a
 //! trajectory that is off by metres either way: BENCHMARKS.md.)
@@ -48,14 +50,28 @@ fn walk() -> Vec<ImuSample> {
         .collect()
 }
 
-fn with_cov_step(cov_step_max_s: f64) -> TrackConfig {
+fn with(cov_step_max_s: f64, zupt_min_interval_s: f64) -> TrackConfig {
     TrackConfig {
         filter: Filter::Eskf(EskfConfig {
             cov_step_max_s,
+            zupt_min_interval_s,
             ..EskfConfig::default()
         }),
         ..TrackConfig::default()
     }
+}
+
+fn with_cov_step(cov_step_max_s: f64) -> TrackConfig {
+    with(cov_step_max_s, ekf::eskf::ZUPT_MIN_INTERVAL_S)
+}
+
+/// The largest distance between two tracks' positions, m.
+fn worst(a: &ekf::track::Track, b: &ekf::track::Track) -> f64 {
+    a.states
+        .iter()
+        .zip(&b.states)
+        .map(|(x, y)| (x.pos - y.pos).norm())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -72,12 +88,7 @@ fn grouped_covariance_steps_leave_the_walk_where_per_sample_steps_put_it() {
         .map(|w| (w[1].pos - w[0].pos).xy().norm())
         .sum();
     assert!(path > 50.0, "walked {path} m");
-    let worst = grouped
-        .states
-        .iter()
-        .zip(&each.states)
-        .map(|(a, b)| (a.pos - b.pos).norm())
-        .fold(0.0, f64::max);
+    let worst = worst(&grouped, &each);
     // 0.14 mm when measured; a quarter of this walk's ARMSE-2D (2 mm). Groups of 0.05 s
     // (32 samples) differ by 1.4 mm.
     assert!(
@@ -85,4 +96,21 @@ fn grouped_covariance_steps_leave_the_walk_where_per_sample_steps_put_it() {
         "positions differ by up to {worst} m over {path:.1} m"
     );
     assert_eq!(grouped.stance, each.stance, "the detector does not see P");
+}
+
+#[test]
+fn zupts_on_every_other_stance_sample_leave_the_walk_where_every_sample_puts_them() {
+    // The default at 640 Hz: a ZUPT at most every 1/320 s (every other stance sample), and
+    // grouped covariance steps; against both on every sample. 1.4 mm when measured, which is
+    // below the calibrated walk's own ARMSE-2D (5 mm, benches/tracking_eval.sh sim, unchanged
+    // by either); a ZUPT on every fourth stance sample differs by 4.1 mm.
+    let imu = walk();
+    let default = track(&imu, &TrackConfig::default()).unwrap();
+    let every = track(&imu, &with(0.0, 0.0)).unwrap();
+    let w = worst(&default, &every);
+    assert!(w < 2.5e-3, "positions differ by up to {w} m");
+    assert_eq!(
+        default.stance, every.stance,
+        "the detector does not see the filter"
+    );
 }

@@ -166,6 +166,7 @@ fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
             "--gyro-noise" => eskf.gyro_noise = val()?.parse()?,
             "--zupt-std" => eskf.zupt_std = val()?.parse()?,
             "--cov-step" => eskf.cov_step_max_s = val()?.parse()?,
+            "--zupt-interval" => eskf.zupt_min_interval_s = val()?.parse()?,
             "--gravity" => gravity = Some(val()?.parse()?),
             other => return Err(format!("unknown argument {other}").into()),
         }

@@ -19,6 +19,9 @@ const TH: usize = 6;
 const BA: usize = 9;
 const BG: usize = 12;
 
+/// Default [`EskfConfig::zupt_min_interval_s`].
+pub const ZUPT_MIN_INTERVAL_S: f64 = 1.0 / 320.0;
+
 /// ESKF parameters. The defaults are pyshoe/OpenShoe's noise values converted to densities
 /// at their 200 Hz rate, plus OpenShoe's bias priors.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,6 +59,10 @@ pub struct EskfConfig {
     /// so where updates come every sample (stance) nothing changes. Default 1/160 s: groups of
     /// 4 samples during swing at 640 Hz, and none at 200 Hz, where two samples are longer.
     pub cov_step_max_s: f64,
+    /// Shortest time (s) between two stance updates (ZUPT, and ZARU if on) in the batch and
+    /// online drivers: a stance sample closer than this to the last update is not an update.
+    /// 0 updates on every stance sample.
+    pub zupt_min_interval_s: f64,
 }
 
 impl Default for EskfConfig {
@@ -80,6 +87,7 @@ impl Default for EskfConfig {
             zaru_std: None,
             mag: None,
             cov_step_max_s: 1.0 / 160.0,
+            zupt_min_interval_s: ZUPT_MIN_INTERVAL_S,
         }
     }
 }
@@ -101,6 +109,8 @@ pub struct Eskf {
     pub(crate) cov: Cov15,
     /// Covariance steps the navigation state has taken and `cov` not yet.
     pending: Pending,
+    /// Time since the last ZUPT (s).
+    since_zupt_s: f64,
     gravity_n: Vector3<f64>,
     cfg: EskfConfig,
     mag_ref: Option<MagReference>,
@@ -372,6 +382,7 @@ impl Eskf {
             gyro_bias: Vector3::zeros(),
             cov: Cov15::from_diagonal(&d),
             pending: Pending::none(),
+            since_zupt_s: f64::INFINITY,
             gravity_n: Vector3::new(0.0, 0.0, -gravity),
             cfg,
             mag_ref: None,
@@ -442,6 +453,7 @@ impl Eskf {
 
         // F = I + dt·Fc with Fc blocks: δṗ = δv, δv̇ = −[f_n]×δθ − R δb_a, δθ̇ = −R δb_g.
         let (a_th, b) = (skew(&f_n) * (-dt), r * (-dt));
+        self.since_zupt_s += dt;
         self.defer(a_th, b, dt);
         Transition::Step { a_th, b, dt }
     }
@@ -472,6 +484,7 @@ impl Eskf {
     /// velocity additionally by `vel_std` (m/s) because the motion during the gap is unknown.
     pub fn inflate_for_gap(&mut self, dt: f64, vel_std: f64) -> Transition {
         self.flush_covariance();
+        self.since_zupt_s += dt;
         let tr = Transition::Gap { dt, vel_std };
         predict_cov(&self.cfg, &mut self.cov, &tr);
         tr
@@ -559,8 +572,14 @@ impl Eskf {
         self.gyro_bias += dx.fixed_rows::<3>(BG);
     }
 
+    /// Whether a stance update is due: at least `zupt_min_interval_s` since the last ZUPT.
+    pub fn zupt_due(&self) -> bool {
+        self.since_zupt_s >= self.cfg.zupt_min_interval_s * (1.0 - 1e-9)
+    }
+
     /// Zero-velocity update: the foot is at rest.
     pub fn zupt(&mut self) {
+        self.since_zupt_s = 0.0;
         let var = self.cfg.zupt_std * self.cfg.zupt_std;
         self.update3(V, -self.vel, var);
     }
@@ -729,5 +748,28 @@ mod tests {
         g.flush_covariance();
         assert_eq!(g.cov, pg);
         assert_eq!(g.pending.dt, 0.0);
+    }
+
+    #[test]
+    fn stance_updates_come_at_most_every_zupt_min_interval() {
+        let rest = (Vector3::new(0.0, 0.0, 9.81), Vector3::zeros());
+        for (rate, expect) in [(640.0, [true, false, true, false, true]), (200.0, [true; 5])] {
+            let mut e = Eskf::new(UnitQuaternion::identity(), 9.81, EskfConfig::default());
+            // Swing first: the first stance sample after it is always due.
+            for _ in 0..10 {
+                e.propagate(&rest.0, &rest.1, 1.0 / rate);
+            }
+            let due: Vec<bool> = (0..5)
+                .map(|_| {
+                    e.propagate(&rest.0, &rest.1, 1.0 / rate);
+                    let d = e.zupt_due();
+                    if d {
+                        e.zupt();
+                    }
+                    d
+                })
+                .collect();
+            assert_eq!(due, expect, "{rate} Hz");
+        }
     }
 }

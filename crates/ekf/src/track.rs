@@ -217,6 +217,14 @@ pub(crate) fn check_config(cfg: &TrackConfig) -> Result<(), Error> {
             e.cov_step_max_s
         )));
     }
+    if let Filter::Eskf(e) = &cfg.filter
+        && !(e.zupt_min_interval_s.is_finite() && e.zupt_min_interval_s >= 0.0)
+    {
+        return Err(Error::Config(format!(
+            "zupt_min_interval_s must be ≥ 0 s (got {})",
+            e.zupt_min_interval_s
+        )));
+    }
     Ok(())
 }
 
@@ -576,10 +584,11 @@ impl Stepper {
     fn zupt(&mut self, s: &ImuSample) {
         match self {
             Stepper::Paper(p) => p.zupt(),
-            Stepper::Eskf(e) => {
+            Stepper::Eskf(e) if e.zupt_due() => {
                 e.zupt();
                 e.zaru(&s.gyro);
             }
+            Stepper::Eskf(_) => {}
         }
     }
 
