@@ -753,7 +753,10 @@ mod tests {
     #[test]
     fn stance_updates_come_at_most_every_zupt_min_interval() {
         let rest = (Vector3::new(0.0, 0.0, 9.81), Vector3::zeros());
-        for (rate, expect) in [(640.0, [true, false, true, false, true]), (200.0, [true; 5])] {
+        for (rate, expect) in [
+            (640.0, [true, false, true, false, true]),
+            (200.0, [true; 5]),
+        ] {
             let mut e = Eskf::new(UnitQuaternion::identity(), 9.81, EskfConfig::default());
             // Swing first: the first stance sample after it is always due.
             for _ in 0..10 {
