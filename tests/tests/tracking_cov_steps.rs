@@ -62,7 +62,7 @@ fn with(cov_step_max_s: f64, zupt_min_interval_s: f64) -> TrackConfig {
 }
 
 fn with_cov_step(cov_step_max_s: f64) -> TrackConfig {
-    with(cov_step_max_s, ekf::eskf::ZUPT_MIN_INTERVAL_S)
+    with(cov_step_max_s, EskfConfig::default().zupt_min_interval_s)
 }
 
 /// The largest distance between two tracks' positions, m.
@@ -88,12 +88,12 @@ fn grouped_covariance_steps_leave_the_walk_where_per_sample_steps_put_it() {
         .map(|w| (w[1].pos - w[0].pos).xy().norm())
         .sum();
     assert!(path > 50.0, "walked {path} m");
-    let worst = worst(&grouped, &each);
+    let w = worst(&grouped, &each);
     // 0.14 mm when measured; a quarter of this walk's ARMSE-2D (2 mm). Groups of 0.05 s
     // (32 samples) differ by 1.4 mm.
     assert!(
-        worst < 0.5e-3,
-        "positions differ by up to {worst} m over {path:.1} m"
+        w < 0.5e-3,
+        "positions differ by up to {w} m over {path:.1} m"
     );
     assert_eq!(grouped.stance, each.stance, "the detector does not see P");
 }

@@ -99,8 +99,7 @@ fn connect(addr: SocketAddr) -> TcpStream {
     loop {
         match TcpStream::connect(addr) {
             Ok(s) => return s,
-            Err(e) if start.elapsed() < Duration::from_secs(3) => {
-                let _ = e;
+            Err(_) if start.elapsed() < Duration::from_secs(3) => {
                 std::thread::sleep(Duration::from_millis(50));
             }
             Err(e) => panic!("cannot connect to the daemon at {addr}: {e}"),

@@ -19,9 +19,6 @@ const TH: usize = 6;
 const BA: usize = 9;
 const BG: usize = 12;
 
-/// Default [`EskfConfig::zupt_min_interval_s`].
-pub const ZUPT_MIN_INTERVAL_S: f64 = 1.0 / 320.0;
-
 /// ESKF parameters. The defaults are pyshoe/OpenShoe's noise values converted to densities
 /// at their 200 Hz rate, plus OpenShoe's bias priors.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,7 +58,8 @@ pub struct EskfConfig {
     pub cov_step_max_s: f64,
     /// Shortest time (s) between two stance updates (ZUPT, and ZARU if on) in the batch and
     /// online drivers: a stance sample closer than this to the last update is not an update.
-    /// 0 updates on every stance sample.
+    /// 0 updates on every stance sample. Default 1/320 s: every other stance sample at 640 Hz,
+    /// every one at 200 Hz.
     pub zupt_min_interval_s: f64,
 }
 
@@ -87,7 +85,7 @@ impl Default for EskfConfig {
             zaru_std: None,
             mag: None,
             cov_step_max_s: 1.0 / 160.0,
-            zupt_min_interval_s: ZUPT_MIN_INTERVAL_S,
+            zupt_min_interval_s: 1.0 / 320.0,
         }
     }
 }

@@ -209,21 +209,15 @@ pub(crate) fn check_config(cfg: &TrackConfig) -> Result<(), Error> {
             cfg.max_step, cfg.align_window
         )));
     }
-    if let Filter::Eskf(e) = &cfg.filter
-        && !(e.cov_step_max_s.is_finite() && e.cov_step_max_s >= 0.0)
-    {
-        return Err(Error::Config(format!(
-            "cov_step_max_s must be ≥ 0 s (got {})",
-            e.cov_step_max_s
-        )));
-    }
-    if let Filter::Eskf(e) = &cfg.filter
-        && !(e.zupt_min_interval_s.is_finite() && e.zupt_min_interval_s >= 0.0)
-    {
-        return Err(Error::Config(format!(
-            "zupt_min_interval_s must be ≥ 0 s (got {})",
-            e.zupt_min_interval_s
-        )));
+    if let Filter::Eskf(e) = &cfg.filter {
+        for (what, v) in [
+            ("cov_step_max_s", e.cov_step_max_s),
+            ("zupt_min_interval_s", e.zupt_min_interval_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::Config(format!("{what} must be ≥ 0 s (got {v})")));
+            }
+        }
     }
     Ok(())
 }

@@ -29,9 +29,9 @@ pub struct RecorderOptions {
     pub flush_interval_ns: u64,
     /// zstd level, −7 … 19 (negative levels are zstd's fast modes; any zstd reader reads them).
     /// Default −3: the daemon records a thousand devices on one core, and against level 1 a
-    /// replay of 1000 devices with tracking and recording took 5–10 % less CPU for a file 3 %
-    /// larger (BENCHMARKS.md); level 1 had already taken it from 4.4 to 3.3 µs per sample
-    /// against level 3 at 200 devices.
+    /// replay of 1000 devices with tracking and recording took 12 % less CPU (medians of 11
+    /// alternations) for a file 3 % larger (BENCHMARKS.md); level 1 had already taken it from
+    /// 4.4 to 3.3 µs per sample against level 3 at 200 devices.
     pub compression_level: i32,
 }
 
