@@ -140,26 +140,21 @@ pub(crate) fn check_sample(
     prev: Option<&ImuSample>,
 ) -> Result<bool, Error> {
     let m = s.mag.unwrap_or_else(Vector3::zeros);
-    let fields = [
-        ("t", s.t),
-        ("ax", s.acc.x),
-        ("ay", s.acc.y),
-        ("az", s.acc.z),
-        ("gx", s.gyro.x),
-        ("gy", s.gyro.y),
-        ("gz", s.gyro.z),
-        ("mx", m.x),
-        ("my", m.y),
-        ("mz", m.z),
-    ];
-    for (field, value) in fields {
-        if !value.is_finite() {
-            return Err(Error::NonFinite {
-                index,
-                field,
-                value,
-            });
-        }
+    // x · 0 is 0 for every finite x and NaN for ±∞ and NaN, so one branch-free sum says whether
+    // all ten are finite; the per-field search only runs to name the culprit. The online tracker
+    // checks every sample, and ten tested branches cost it more than the sum.
+    let zero = s.t * 0.0
+        + s.acc.x * 0.0
+        + s.acc.y * 0.0
+        + s.acc.z * 0.0
+        + s.gyro.x * 0.0
+        + s.gyro.y * 0.0
+        + s.gyro.z * 0.0
+        + m.x * 0.0
+        + m.y * 0.0
+        + m.z * 0.0;
+    if zero != 0.0 {
+        return Err(non_finite(index, s, m));
     }
     match prev {
         Some(p) if s.t <= p.t => {
@@ -174,6 +169,38 @@ pub(crate) fn check_sample(
             }
         }
         _ => Ok(false),
+    }
+}
+
+/// The first non-finite field of a sample that has one, as the error that names it.
+#[cold]
+fn non_finite(index: usize, s: &ImuSample, m: Vector3<f64>) -> Error {
+    let fields = [
+        ("t", s.t),
+        ("ax", s.acc.x),
+        ("ay", s.acc.y),
+        ("az", s.acc.z),
+        ("gx", s.gyro.x),
+        ("gy", s.gyro.y),
+        ("gz", s.gyro.z),
+        ("mx", m.x),
+        ("my", m.y),
+        ("mz", m.z),
+    ];
+    for (field, value) in fields {
+        if !value.is_finite() {
+            return Error::NonFinite {
+                index,
+                field,
+                value,
+            };
+        }
+    }
+    // Unreachable when called as above (the sum was NaN); t is reported if it ever is.
+    Error::NonFinite {
+        index,
+        field: "t",
+        value: s.t,
     }
 }
 

@@ -115,6 +115,45 @@ fn rotations_at_rest_keep_position() {
     }
 }
 
+/// Every field, NaN and both infinities, is named; the largest finite values pass. (The check
+/// sums x · 0 over the fields before it looks for a culprit, so this covers both of its paths.)
+#[test]
+fn every_non_finite_field_is_named_and_large_finite_values_pass() {
+    let (imu, _) = walk(&WalkSpec {
+        strides: 1,
+        ..WalkSpec::default()
+    });
+    let fields = ["t", "ax", "ay", "az", "gx", "gy", "gz", "mx", "my", "mz"];
+    let set = |s: &mut ImuSample, k: usize, v: f64| match k {
+        0 => s.t = v,
+        1..=3 => s.acc[k - 1] = v,
+        4..=6 => s.gyro[k - 4] = v,
+        _ => {
+            let mut m = s.mag.unwrap_or_else(Vector3::zeros);
+            m[k - 7] = v;
+            s.mag = Some(m);
+        }
+    };
+    for (k, name) in fields.iter().enumerate() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut v = imu[..40].to_vec();
+            set(&mut v[20], k, bad);
+            match track::validate(&v) {
+                Err(Error::NonFinite { index, field, .. }) => {
+                    assert_eq!((index, field), (20, *name), "{bad}")
+                }
+                other => panic!("{name} = {bad}: {other:?}"),
+            }
+        }
+    }
+    // ±f64::MAX in every value but time (which must increase): x · 0 is still 0.
+    let mut v = imu[..40].to_vec();
+    for k in 1..fields.len() {
+        set(&mut v[20], k, if k % 2 == 0 { f64::MAX } else { -f64::MAX });
+    }
+    assert_eq!(track::validate(&v).ok(), Some(0));
+}
+
 #[test]
 fn nan_gets_a_clear_error() {
     let (mut imu, _) = walk(&WalkSpec {

@@ -111,6 +111,10 @@ pub enum Op {
 /// Handle of the recording thread.
 pub struct Writer {
     tx: Option<Sender<Vec<Op>>>,
+    /// Emptied batches coming back from the recording thread, to be filled again: a fresh
+    /// 400 KB batch per hand-over cost page faults in one thread and a cross-arena free in the
+    /// other, about 2 % of the daemon's CPU at a thousand devices.
+    spare: Receiver<Vec<Op>>,
     thread: Option<std::thread::JoinHandle<Result<RecorderStats>>>,
     batch: Vec<Op>,
     wait_when_full: bool,
@@ -121,11 +125,17 @@ pub struct Writer {
 }
 
 /// Batches queued between the processing and the recording thread: at most about
-/// `QUEUE_BATCHES × HAND_OVER_OPS` ops (≈ 80 B each, ≈ 90 MB), 1.5 s of a thousand devices.
+/// `QUEUE_BATCHES × HAND_OVER_OPS` ops (≈ 80 B each, ≈ 230 MB), 4 s of a thousand devices.
 /// The recording thread runs in the processing thread's idle time; when every device stands
 /// still at once (ZUPT on every sample) processing can take the whole core for a few seconds,
-/// and the queue is what carries the recording through such a peak without dropping.
-const QUEUE_BATCHES: usize = 256;
+/// and the queue is what carries the recording through such a peak without dropping. Memory is
+/// only taken while a backlog lasts. At 1.5 s (256 batches) a thousand devices left messages
+/// unrecorded in runs whose average load fitted the core (BENCHMARKS.md, session 8).
+const QUEUE_BATCHES: usize = 640;
+
+/// Emptied batches kept for reuse; more than the hand-overs of a tick would only hold memory
+/// after a backlog has cleared.
+const SPARE_BATCHES: usize = 16;
 
 /// Ops collected before a batch is handed over (the engine's 0.1 s tick hands over whatever
 /// there is). Handing over every read woke the recording thread thousands of times a second;
@@ -148,12 +158,14 @@ impl Writer {
             rec.write_calibration(text, Some(source))?;
         }
         let (tx, rx) = bounded(QUEUE_BATCHES);
+        let (back, spare) = bounded(SPARE_BATCHES);
         let thread = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || record(rec, rx))
+            .spawn(move || record(rec, rx, back))
             .context("starting the recording thread")?;
         Ok(Self {
             tx: Some(tx),
+            spare,
             thread: Some(thread),
             batch: Vec::with_capacity(HAND_OVER_OPS + 1024),
             wait_when_full,
@@ -181,7 +193,11 @@ impl Writer {
             return None;
         }
         let tx = self.tx.as_ref()?;
-        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(HAND_OVER_OPS + 1024));
+        let next = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(HAND_OVER_OPS + 1024));
+        let batch = std::mem::replace(&mut self.batch, next);
         let n = batch.len() as u64;
         let res = if self.wait_when_full {
             tx.send(batch).map_err(|_| ())
@@ -349,12 +365,18 @@ fn lower_priority() {
     }
 }
 
-fn record(mut rec: Recorder, rx: Receiver<Vec<Op>>) -> Result<RecorderStats> {
+fn record(
+    mut rec: Recorder,
+    rx: Receiver<Vec<Op>>,
+    back: Sender<Vec<Op>>,
+) -> Result<RecorderStats> {
     lower_priority();
-    for batch in rx {
-        for op in batch {
+    for mut batch in rx {
+        for op in batch.drain(..) {
             write(&mut rec, op)?;
         }
+        // A full or closed return queue only means this batch is freed instead.
+        let _ = back.try_send(batch);
     }
     let (file, stats) = rec.finish()?;
     let file = file.into_inner().map_err(|e| e.into_error())?;
