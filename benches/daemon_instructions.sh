@@ -65,7 +65,8 @@ parts = {
     "recording": r"daemon/writer\.rs:std::sys::backtrace::__rust_begin_short_backtrace",
     "zstd": r"ZSTD_compress2",
     "finish": r"daemon::station::Station as basestation::daemon::engine::Sink>::finish",
-    "input": r"daemon::replay::run",
+    # The replay thread reads its input through the scanner (replay::run itself may be inlined).
+    "input": r"recording::mcap::scan::scan \[",
 }
 vals = {k: count(p) for k, p in parts.items()}
 per = {k: (f"{v / samples:.0f}" if v is not None and samples else "-") for k, v in vals.items()}

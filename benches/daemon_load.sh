@@ -35,7 +35,9 @@
 # aligns every tracker at once). cpu_cores is the whole run's CPU (start, shutdown and the
 # trackers' final look-ahead included) over the data's duration; steady_cpu is the CPU of the
 # steady middle of the run (5 s after the generator starts to 1 s before its data ends), which
-# is what the load needs for as long as it lasts. The generator (crates/basestation/examples/loadgen.rs)
+# is what the load needs for as long as it lasts. rec_backlog is the recording thread's largest
+# backlog as a share of its queue's room (4 s of a thousand devices): a lossless run near 100 %
+# only got through because it ended; one at a few % keeps up for as long as the load lasts. The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -72,7 +74,7 @@ reference() {
   echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
 }
 reference before
-printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu
+printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s %12s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu rec_backlog
 PORT=7790
 for N in "${NS[@]}"; do
   PORT=$((PORT + 1))
@@ -132,13 +134,15 @@ sys_ = float(re.search(r"System time \(seconds\): ([\d.]+)", t).group(1))
 rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024
 lat = re.search(r"p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
 steady = re.search(r"after the first \d+ s: p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
+backlog = re.search(r"recording backlog: peak \d+ messages \((\d+) %", d)
 # CPU over the data period (the daemon idles for the extra seconds at the end).
 cores = (user + sys_) / secs
 samples = sum(counts)
 us = (user + sys_) / max(samples, 1) * 1e6
 print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f} {rss:9.0f} "
       f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9} "
-      f"{steady.group(2) if steady else '-':>13} {open(f'{work}/steady_cpu.txt').read().strip():>11}")
+      f"{steady.group(2) if steady else '-':>13} {open(f'{work}/steady_cpu.txt').read().strip():>11} "
+      f"{(backlog.group(1) + ' %') if backlog else '-':>12}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
           f"dropped {dropped.group(1) if dropped else 0} bytes, "

@@ -21,8 +21,21 @@ fn session() -> SessionInfo {
 /// `devices` devices on two receivers, interleaved as the daemon writes them, in small chunks
 /// so that the file has many chunks and many message indexes per chunk.
 fn write(path: &std::path::Path, devices: u8, packets: u64) -> u64 {
+    write_with(
+        path,
+        devices,
+        packets,
+        RecorderOptions::default().index_limit_bytes,
+    )
+    .0
+}
+
+/// [`write`] with the summary's chunk index limited to `index_limit` bytes; also returns the
+/// recorder's count of chunks written without message indexes.
+fn write_with(path: &std::path::Path, devices: u8, packets: u64, index_limit: u64) -> (u64, u64) {
     let opts = RecorderOptions {
         chunk_size: 8 * 1024,
+        index_limit_bytes: index_limit,
         ..RecorderOptions::default()
     };
     let mut rec = Recorder::create(path, &session(), opts).unwrap();
@@ -70,8 +83,8 @@ fn write(path: &std::path::Path, devices: u8, packets: u64) -> u64 {
                 .unwrap();
         }
     }
-    rec.finish().unwrap();
-    n
+    let (_, stats) = rec.finish().unwrap();
+    (n, stats.unindexed_chunks)
 }
 
 #[test]
@@ -192,4 +205,71 @@ fn a_recording_without_messages_is_still_valid() {
     let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
     assert_eq!(summary.stats.unwrap().message_count, 0);
     assert!(summary.chunk_indexes.is_empty());
+}
+
+/// Past the chunk index limit, chunks are written without message indexes: the file stays valid
+/// and complete (every message read linearly and by the chunk indexes, doctor clean), the chunks
+/// before the limit keep exact indexes, and the count of the others is reported.
+#[test]
+fn past_the_index_limit_chunks_go_without_message_indexes_and_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("limited.mcap");
+    let (written, unindexed) = write_with(&path, 24, 200, 4096);
+    let bytes = std::fs::read(&path).unwrap();
+    let linear: Vec<_> = ::mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            (m.channel.id, m.sequence, m.log_time, m.data.into_owned())
+        })
+        .collect();
+    assert_eq!(linear.len() as u64, written);
+
+    let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+    let (with, without): (Vec<_>, Vec<_>) = summary
+        .chunk_indexes
+        .iter()
+        .partition(|ci| !ci.message_index_offsets.is_empty());
+    assert!(
+        !with.is_empty() && !without.is_empty(),
+        "{} / {}",
+        with.len(),
+        without.len()
+    );
+    assert_eq!(without.len() as u64, unindexed);
+    // The indexed chunks come first, and each unindexed one says it has no message index.
+    let first_without = summary
+        .chunk_indexes
+        .iter()
+        .position(|ci| ci.message_index_offsets.is_empty())
+        .unwrap();
+    assert_eq!(first_without, with.len());
+    for ci in &without {
+        assert_eq!(ci.message_index_length, 0);
+    }
+    // Every chunk, indexed or not, decompresses to its messages; together they are the file.
+    let mut by_chunk = Vec::new();
+    let mut by_index = 0;
+    for ci in &summary.chunk_indexes {
+        for m in summary.stream_chunk(&bytes, ci).unwrap() {
+            let m = m.unwrap();
+            by_chunk.push((m.channel.id, m.sequence, m.log_time, m.data.into_owned()));
+        }
+        // The `mcap` crate refuses (BadIndex) to list the message indexes of a chunk without
+        // any, as it documents; its readers scan such chunks.
+        if !ci.message_index_offsets.is_empty() {
+            for (_, entries) in summary.read_message_indexes(&bytes, ci).unwrap() {
+                by_index += entries.len();
+            }
+        }
+    }
+    let mut a = linear.clone();
+    a.sort();
+    by_chunk.sort();
+    assert_eq!(by_chunk, a);
+    assert!(by_index > 0 && by_index < linear.len(), "{by_index}");
+
+    let rep = recording::mcap::doctor(&path, &recording::mcap::DoctorOptions::default()).unwrap();
+    assert!(!rep.has_errors(), "{:?}", rep.issues);
+    assert_eq!(rep.messages, written);
 }

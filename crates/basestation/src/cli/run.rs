@@ -33,6 +33,14 @@ pub struct Args {
     #[arg(long, default_value_t = RecorderOptions::default().compression_level,
           value_parser = clap::value_parser!(i32).range(-7..=19), allow_hyphen_values = true)]
     pub zstd_level: i32,
+    /// Uncompressed size at which a recording chunk is closed, KiB (64 … 65536). Each chunk
+    /// carries a message index record per channel in it and an entry per channel in the
+    /// summary's chunk index, so with many devices larger chunks make the file and the memory the
+    /// summary needs until the end smaller; chunks are still closed and flushed at least once per
+    /// second.
+    #[arg(long, default_value_t = RecorderOptions::default().chunk_size / 1024,
+          value_parser = clap::value_parser!(u64).range(64..=65536))]
+    pub chunk_kib: u64,
     /// Write each device's decoded samples as CSV into this directory at the end.
     #[arg(long)]
     pub csv_dir: Option<PathBuf>,
@@ -391,6 +399,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         args.record.clone(),
         RecorderOptions {
             compression_level: args.zstd_level,
+            chunk_size: args.chunk_kib * 1024,
             ..RecorderOptions::default()
         },
         &session,
@@ -445,6 +454,19 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 p.display(),
                 out.station.recorded_messages
             ),
+        }
+        if out.station.unindexed_chunks > 0 {
+            println!(
+                "  note: the last {} chunks have no message indexes (the summary's chunk index reached its memory limit); readers scan them instead",
+                out.station.unindexed_chunks
+            );
+        }
+        let peak = out.station.recording_peak_backlog();
+        if peak > 0 {
+            println!(
+                "  recording backlog: peak {peak} messages ({:.0} % of the queue's room)",
+                peak as f64 * 100.0 / crate::daemon::writer::QUEUE_ROOM_OPS as f64
+            );
         }
         let dropped = out.station.recording_dropped();
         if dropped > 0 {

@@ -83,6 +83,9 @@ pub struct Station {
     info_written: BTreeSet<(StreamId, u8)>,
     /// Recording statistics after finish.
     pub recorded_messages: u64,
+    /// Chunks the recording wrote without message indexes (its summary's chunk index had
+    /// reached the recorder's limit).
+    pub unindexed_chunks: u64,
     /// Receiver number of each stream in the recording (0, 1, … in order of first bytes).
     pub receivers: BTreeMap<StreamId, u32>,
     /// Where each stream's bytes come from (recorded as `receiver/<k>` metadata).
@@ -135,6 +138,7 @@ impl Station {
             pending: BTreeMap::new(),
             info_written: BTreeSet::new(),
             recorded_messages: 0,
+            unindexed_chunks: 0,
             receivers: BTreeMap::new(),
             labels: BTreeMap::new(),
             live_opts: LiveOptions::default(),
@@ -169,6 +173,11 @@ impl Station {
     /// Messages the recording thread could not take (live sources only).
     pub fn recording_dropped(&self) -> u64 {
         self.writer.as_ref().map_or(0, |w| w.dropped)
+    }
+
+    /// The recording thread's largest backlog, messages (0 without recording).
+    pub fn recording_peak_backlog(&self) -> u64 {
+        self.writer.as_ref().map_or(0, |w| w.peak_backlog)
     }
 
     /// Why the recording stopped early, if it did.
@@ -521,6 +530,7 @@ impl Sink for Station {
         {
             let stats = w.finish()?;
             self.recorded_messages = stats.messages;
+            self.unindexed_chunks = stats.unindexed_chunks;
         }
         Ok(())
     }

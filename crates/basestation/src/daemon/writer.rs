@@ -7,6 +7,8 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result, anyhow};
 use crossbeam_channel::{Receiver, Sender, TrySendError, bounded};
@@ -120,6 +122,12 @@ pub struct Writer {
     wait_when_full: bool,
     /// Ops dropped because the recording thread fell behind.
     pub dropped: u64,
+    /// Ops handed over and not yet written, shared with the recording thread.
+    backlog: Arc<AtomicU64>,
+    /// The largest backlog seen at a hand-over, ops: how far behind the recording thread fell
+    /// (a lossless run whose peak is a few batches keeps up for as long as the load lasts; one
+    /// whose peak nears the queue's room only got through because it ended).
+    pub peak_backlog: u64,
     /// Why the recording stopped early, once it did.
     pub failed: Option<String>,
 }
@@ -132,6 +140,9 @@ pub struct Writer {
 /// only taken while a backlog lasts. At 1.5 s (256 batches) a thousand devices left messages
 /// unrecorded in runs whose average load fitted the core (BENCHMARKS.md, session 8).
 const QUEUE_BATCHES: usize = 640;
+
+/// The queue's room, ops (approximate: a batch handed over at a tick may hold fewer).
+pub const QUEUE_ROOM_OPS: u64 = (QUEUE_BATCHES * HAND_OVER_OPS) as u64;
 
 /// Emptied batches kept for reuse; more than the hand-overs of a tick would only hold memory
 /// after a backlog has cleared.
@@ -159,9 +170,11 @@ impl Writer {
         }
         let (tx, rx) = bounded(QUEUE_BATCHES);
         let (back, spare) = bounded(SPARE_BATCHES);
+        let backlog = Arc::new(AtomicU64::new(0));
+        let written = Arc::clone(&backlog);
         let thread = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || record(rec, rx, back))
+            .spawn(move || record(rec, rx, back, &written))
             .context("starting the recording thread")?;
         Ok(Self {
             tx: Some(tx),
@@ -170,6 +183,8 @@ impl Writer {
             batch: Vec::with_capacity(HAND_OVER_OPS + 1024),
             wait_when_full,
             dropped: 0,
+            backlog,
+            peak_backlog: 0,
             failed: None,
         })
     }
@@ -199,12 +214,15 @@ impl Writer {
             .unwrap_or_else(|_| Vec::with_capacity(HAND_OVER_OPS + 1024));
         let batch = std::mem::replace(&mut self.batch, next);
         let n = batch.len() as u64;
+        let behind = self.backlog.fetch_add(n, Ordering::Relaxed);
+        self.peak_backlog = self.peak_backlog.max(behind + n);
         let res = if self.wait_when_full {
             tx.send(batch).map_err(|_| ())
         } else {
             match tx.try_send(batch) {
                 Ok(()) => Ok(()),
                 Err(TrySendError::Full(_)) => {
+                    self.backlog.fetch_sub(n, Ordering::Relaxed);
                     self.dropped += n;
                     Ok(())
                 }
@@ -369,12 +387,15 @@ fn record(
     mut rec: Recorder,
     rx: Receiver<Vec<Op>>,
     back: Sender<Vec<Op>>,
+    backlog: &AtomicU64,
 ) -> Result<RecorderStats> {
     lower_priority();
     for mut batch in rx {
+        let n = batch.len() as u64;
         for op in batch.drain(..) {
             write(&mut rec, op)?;
         }
+        backlog.fetch_sub(n, Ordering::Relaxed);
         // A full or closed return queue only means this batch is freed instead.
         let _ = back.try_send(batch);
     }

@@ -109,7 +109,8 @@ impl std::fmt::Display for DeviceId {
 }
 
 /// Largest record (or decompressed chunk) the reader accepts, bytes. Bounds memory on hostile
-/// input; our writer's chunks are [`RecorderOptions::default`]'s 1 MiB.
+/// input; our writer's chunks are [`RecorderOptions::default`]'s 8 MiB
+/// (at most 64 MiB with `basestation run --chunk-kib`).
 pub const RECORD_LIMIT: u64 = 128 << 20;
 
 /// `e` and its causes, joined by ": ".

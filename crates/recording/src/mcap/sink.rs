@@ -13,8 +13,8 @@ use std::io::{self, Cursor, Write};
 
 use binrw::BinWrite;
 use mcap::records::{
-    ChunkIndex, DataEnd, Footer, Header, MessageIndexEntry, MetadataIndex, SchemaHeader,
-    Statistics, SummaryOffset, op,
+    DataEnd, Footer, Header, MessageIndexEntry, MetadataIndex, SchemaHeader, Statistics,
+    SummaryOffset, op,
 };
 
 /// `Channel`, `Metadata` and the other record bodies as the `mcap` crate lays them out.
@@ -37,12 +37,22 @@ pub(crate) struct McapSink<W: Write> {
     compressor: zstd::bulk::Compressor<'static>,
     compressed: Vec<u8>,
     index_buf: Vec<u8>,
+    offsets_buf: Vec<u8>,
     /// Summary material: schema and channel records as written, per-channel message counts.
     schemas: Vec<u8>,
     channels: Vec<u8>,
     channel_counts: Vec<u64>,
     schema_count: u16,
-    chunk_indexes: Vec<ChunkIndex>,
+    /// The summary's chunk index records, encoded as they are made (10 bytes per channel in
+    /// each chunk, instead of a `ChunkIndex` with a `BTreeMap` each). They stay in memory until
+    /// the summary is written, so their size is capped (`index_limit`): a thousand devices in
+    /// 1 MiB chunks grew the daemon by ≈ 8 MB per second of recording.
+    chunk_index_records: Vec<u8>,
+    chunk_count: u32,
+    /// Size of `chunk_index_records` past which chunks are written without message indexes.
+    index_limit: usize,
+    /// Chunks written without message indexes.
+    unindexed_chunks: u64,
     metadata_indexes: Vec<MetadataIndex>,
     message_count: u64,
     bounds: Option<(u64, u64)>,
@@ -152,6 +162,7 @@ impl<W: Write> McapSink<W> {
         library: &str,
         chunk_target: usize,
         zstd_level: i32,
+        index_limit: usize,
     ) -> io::Result<Self> {
         let mut sink = Self {
             out,
@@ -166,11 +177,15 @@ impl<W: Write> McapSink<W> {
             compressor: zstd::bulk::Compressor::new(zstd_level)?,
             compressed: Vec::new(),
             index_buf: Vec::new(),
+            offsets_buf: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             channel_counts: Vec::new(),
             schema_count: 0,
-            chunk_indexes: Vec::new(),
+            chunk_index_records: Vec::new(),
+            chunk_count: 0,
+            index_limit,
+            unindexed_chunks: 0,
             metadata_indexes: Vec::new(),
             message_count: 0,
             bounds: None,
@@ -348,11 +363,24 @@ impl<W: Write> McapSink<W> {
         let chunk_length = self.pos + self.pending.len() as u64 - chunk_start;
         // Message indexes in channel order, as the `mcap` crate writes them.
         self.chunk.touched.sort_unstable();
-        let mut offsets = Vec::with_capacity(self.chunk.touched.len());
+        // The chunk index's map of message index offsets, encoded in place (u32 byte length,
+        // then channel id and offset per entry, in channel order); the rest of the record is
+        // filled in around it below.
+        let mut offsets = std::mem::take(&mut self.offsets_buf);
+        offsets.clear();
         let index_start = self.pos + self.pending.len() as u64;
+        let indexing = self.chunk_index_records.len() < self.index_limit;
+        if !indexing {
+            self.unindexed_chunks += 1;
+        }
         for &ch in &self.chunk.touched {
             let entries = &mut self.chunk.index[usize::from(ch)];
-            offsets.push((ch, self.pos + self.pending.len() as u64));
+            if !indexing {
+                entries.clear();
+                continue;
+            }
+            offsets.extend_from_slice(&ch.to_le_bytes());
+            offsets.extend_from_slice(&(self.pos + self.pending.len() as u64).to_le_bytes());
             let buf = &mut self.index_buf;
             buf.clear();
             buf.extend_from_slice(&ch.to_le_bytes());
@@ -369,19 +397,21 @@ impl<W: Write> McapSink<W> {
             })?;
         }
         let message_index_length = self.pos + self.pending.len() as u64 - index_start;
-        // Sorted already: collecting builds the map in bulk instead of one insert per channel.
-        let message_index_offsets = offsets.into_iter().collect();
-        self.chunk_indexes.push(ChunkIndex {
-            message_start_time: start,
-            message_end_time: end,
-            chunk_start_offset: chunk_start,
-            chunk_length,
-            message_index_offsets,
-            message_index_length,
-            compression: "zstd".to_string(),
-            compressed_size: self.compressed.len() as u64,
-            uncompressed_size: self.chunk.records.len() as u64,
-        });
+        let compressed_size = self.compressed.len() as u64;
+        let uncompressed_size = self.chunk.records.len() as u64;
+        record(&mut self.chunk_index_records, op::CHUNK_INDEX, |b| {
+            for v in [start, end, chunk_start, chunk_length] {
+                b.extend_from_slice(&v.to_le_bytes());
+            }
+            put_bytes_u32(b, &offsets)?;
+            b.extend_from_slice(&message_index_length.to_le_bytes());
+            put_bytes_u32(b, b"zstd")?;
+            b.extend_from_slice(&compressed_size.to_le_bytes());
+            b.extend_from_slice(&uncompressed_size.to_le_bytes());
+            Ok(())
+        })?;
+        self.offsets_buf = offsets;
+        self.chunk_count += 1;
         self.chunk.touched.clear();
         self.chunk.records.clear();
         self.chunk.bounds = None;
@@ -390,8 +420,9 @@ impl<W: Write> McapSink<W> {
     }
 
     /// Closes the data section and writes the summary (schemas, channels, statistics, chunk
-    /// and metadata indexes, their offsets) and the footer. Returns the sink, flushed.
-    pub(crate) fn finish(mut self) -> io::Result<W> {
+    /// and metadata indexes, their offsets) and the footer. Returns the output, flushed, and
+    /// the number of chunks written without message indexes.
+    pub(crate) fn finish(mut self) -> io::Result<(W, u64)> {
         self.close_chunk()?;
         self.write_pending()?;
         // The data section's CRC covers every byte before the DataEnd record, magic included.
@@ -423,7 +454,7 @@ impl<W: Write> McapSink<W> {
             channel_count: self.channel_counts.len() as u32,
             attachment_count: 0,
             metadata_count: self.metadata_indexes.len() as u32,
-            chunk_count: self.chunk_indexes.len() as u32,
+            chunk_count: self.chunk_count,
             message_start_time: start,
             message_end_time: end,
             channel_message_counts: self
@@ -436,7 +467,8 @@ impl<W: Write> McapSink<W> {
         };
         summary.group(op::STATISTICS, |b| records(b, op::STATISTICS, &[stats]))?;
         summary.group(op::CHUNK_INDEX, |b| {
-            records(b, op::CHUNK_INDEX, &self.chunk_indexes)
+            b.extend_from_slice(&self.chunk_index_records);
+            Ok(())
         })?;
         summary.group(op::METADATA_INDEX, |b| {
             records(b, op::METADATA_INDEX, &self.metadata_indexes)
@@ -463,6 +495,6 @@ impl<W: Write> McapSink<W> {
         self.out.write_all(&self.pending)?;
         self.pending.clear();
         self.out.flush()?;
-        Ok(self.out)
+        Ok((self.out, self.unindexed_chunks))
     }
 }

@@ -20,10 +20,21 @@ use super::{
 /// Settings of a [`Recorder`].
 #[derive(Debug, Clone)]
 pub struct RecorderOptions {
-    /// Target uncompressed chunk size, bytes. A chunk is closed when it reaches this size.
-    /// Default 1 MiB: a thousand devices fill it in about 5 ms, and each channel's message
-    /// index (one record per channel and chunk) then covers several messages.
+    /// Target uncompressed chunk size, bytes. A chunk is closed when it reaches this size (and
+    /// at every flush). Default 8 MiB: a thousand devices fill it in about 35 ms, so each of
+    /// their channels has about ten messages per chunk. Every chunk carries a message index
+    /// record per channel in it and an entry per channel in the summary's chunk index, and at
+    /// 1 MiB (three messages per channel) those indexes were larger than the compressed data.
+    /// Against 1 MiB: the recording thread −12 % instructions per sample, the file −19 %
+    /// (BENCHMARKS.md, session 8). One device fills 8 MiB in a minute, so its chunks are closed
+    /// by the flush instead, as before.
     pub chunk_size: u64,
+    /// Largest size of the summary's chunk index, bytes, which is kept in memory until the
+    /// file is finished. Past it, later chunks are written without message indexes, which MCAP
+    /// allows (readers then scan those chunks to find a topic's messages), so that a long
+    /// recording of many devices cannot grow the process without bound. Default 256 MiB: about
+    /// five hours of a thousand devices with 8 MiB chunks, years of one device.
+    pub index_limit_bytes: u64,
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
     pub flush_interval_ns: u64,
@@ -38,7 +49,8 @@ pub struct RecorderOptions {
 impl Default for RecorderOptions {
     fn default() -> Self {
         Self {
-            chunk_size: 1 << 20,
+            chunk_size: 8 << 20,
+            index_limit_bytes: 256 << 20,
             flush_interval_ns: 1_000_000_000,
             compression_level: -3,
         }
@@ -163,6 +175,9 @@ pub struct RecorderStats {
     pub raw_bytes: u64,
     /// Flushes done (timer, explicit and metadata-triggered).
     pub flushes: u64,
+    /// Chunks written without message indexes because the summary's chunk index reached
+    /// [`RecorderOptions::index_limit_bytes`] (known once the recording is finished).
+    pub unindexed_chunks: u64,
 }
 
 /// Writes one MCAP recording. See docs/mcap.md for the channels.
@@ -214,8 +229,14 @@ impl<W: Write> Recorder<W> {
         let chunk = usize::try_from(opts.chunk_size)
             .unwrap_or(usize::MAX)
             .max(1);
-        let mut writer =
-            McapSink::new(sink, &library, chunk, opts.compression_level).map_err(wrap)?;
+        let mut writer = McapSink::new(
+            sink,
+            &library,
+            chunk,
+            opts.compression_level,
+            usize::try_from(opts.index_limit_bytes).unwrap_or(usize::MAX),
+        )
+        .map_err(wrap)?;
         writer
             .write_metadata(&Metadata {
                 name: META_SESSION.into(),
@@ -573,11 +594,12 @@ impl<W: Write> Recorder<W> {
                 path: self.path.clone(),
             });
         };
-        let mut sink = w.finish().map_err(|e| self.err(e))?;
+        let (mut sink, unindexed) = w.finish().map_err(|e| self.err(e))?;
         sink.flush().map_err(|source| Error::Io {
             path: self.path.clone(),
             source,
         })?;
+        self.stats.unindexed_chunks = unindexed;
         Ok((sink, self.stats.clone()))
     }
 }
@@ -586,7 +608,7 @@ impl<W: Write> Drop for Recorder<W> {
     fn drop(&mut self) {
         if let Some(w) = self.writer.take() {
             match w.finish() {
-                Ok(mut sink) => {
+                Ok((mut sink, _)) => {
                     if let Err(e) = sink.flush() {
                         eprintln!(
                             "warning: {}: flushing MCAP failed: {e}",
