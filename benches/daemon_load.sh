@@ -37,7 +37,8 @@
 # steady middle of the run (5 s after the generator starts to 1 s before its data ends), which
 # is what the load needs for as long as it lasts. rec_backlog is the recording thread's largest
 # backlog as a share of its queue's room (4 s of a thousand devices): a lossless run near 100 %
-# only got through because it ended; one at a few % keeps up for as long as the load lasts. The generator (crates/basestation/examples/loadgen.rs)
+# only got through because it ended; one at a few % keeps up for as long as the load lasts.
+# steal_ms is the time the hypervisor took the daemon's core away during the run (/proc/stat). The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -74,7 +75,12 @@ reference() {
   echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
 }
 reference before
-printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s %12s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu rec_backlog
+printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s %12s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu rec_backlog steal_ms
+# Time the hypervisor ran something else on the daemon's core (the "steal" column of /proc/stat),
+# ms: a run with a high p99 but spare CPU may have lost its core to the host for a while.
+STEAL_ROW=cpu$CORE
+[ "$CORE" = none ] && STEAL_ROW=cpu
+steal() { awk -v r="$STEAL_ROW" '$1 == r {print $9}' /proc/stat; }
 PORT=7790
 for N in "${NS[@]}"; do
   PORT=$((PORT + 1))
@@ -89,6 +95,7 @@ for N in "${NS[@]}"; do
   # The daemon runs a little longer than the generator so that the tail is processed.
   ENV_D=()
   [ "${HUGEPAGES:-0}" = 1 ] && ENV_D=(env GLIBC_TUNABLES=glibc.malloc.hugetlb=1)
+  STEAL0=$(steal)
   "${PIN_D[@]}" "${ENV_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
     "$BIN" run --quiet --source "$SRC" --calibration "$CAL" --track \
     --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
@@ -117,6 +124,7 @@ for N in "${NS[@]}"; do
   wait "$GPID"
   wait "$DPID"
   echo "$STEADY" > "$WORK/steady_cpu.txt"
+  echo $(( ($(steal) - STEAL0) * 1000 / $(getconf CLK_TCK) )) > "$WORK/steal_ms.txt"
   python3 - "$N" "$SECS" "$WORK" <<'EOF'
 import re, sys
 n, secs, work = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
@@ -142,7 +150,8 @@ us = (user + sys_) / max(samples, 1) * 1e6
 print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f} {rss:9.0f} "
       f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9} "
       f"{steady.group(2) if steady else '-':>13} {open(f'{work}/steady_cpu.txt').read().strip():>11} "
-      f"{(backlog.group(1) + ' %') if backlog else '-':>12}")
+      f"{(backlog.group(1) + ' %') if backlog else '-':>12} "
+      f"{open(f'{work}/steal_ms.txt').read().strip():>9}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
           f"dropped {dropped.group(1) if dropped else 0} bytes, "
