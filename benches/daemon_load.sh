@@ -38,7 +38,9 @@
 # is what the load needs for as long as it lasts. rec_backlog is the recording thread's largest
 # backlog as a share of its queue's room (4 s of a thousand devices): a lossless run near 100 %
 # only got through because it ended; one at a few % keeps up for as long as the load lasts.
-# steal_ms is the time the hypervisor took the daemon's core away during the run (/proc/stat). The generator (crates/basestation/examples/loadgen.rs)
+# steal_ms is the time the hypervisor took the daemon's core away during the run (/proc/stat);
+# slow_in counts the inputs (reads) the processing thread took over 5 ms to handle after the first
+# 5 s: a high p99 with none was spent waiting for the core or in the input queue. The generator (crates/basestation/examples/loadgen.rs)
 # simulates the model's walk once and re-addresses its frames for every device.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -75,7 +77,7 @@ reference() {
   echo "tracker reference ($1): ${r:-failed} (low, estimate, high; samples/s)"
 }
 reference before
-printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s %12s %9s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu rec_backlog steal_ms
+printf '%6s %10s %9s %10s %11s %9s %9s %9s %13s %11s %12s %9s %8s\n' N samples/s lossless cpu_cores us/sample rss_MB p50_ms p99_ms steady_p99_ms steady_cpu rec_backlog steal_ms slow_in
 # Time the hypervisor ran something else on the daemon's core (the "steal" column of /proc/stat),
 # ms: a run with a high p99 but spare CPU may have lost its core to the host for a while.
 STEAL_ROW=cpu$CORE
@@ -143,6 +145,7 @@ rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1))
 lat = re.search(r"p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
 steady = re.search(r"after the first \d+ s: p50 ([\d.]+) ms, p99 ([\d.]+) ms", d)
 backlog = re.search(r"recording backlog: peak \d+ messages \((\d+) %", d)
+slow = re.search(r"inputs taking over \d+ ms to process after the first \d+ s: (\d+)", d)
 # CPU over the data period (the daemon idles for the extra seconds at the end).
 cores = (user + sys_) / secs
 samples = sum(counts)
@@ -151,7 +154,7 @@ print(f"{n:6d} {samples / secs:10.0f} {str(lossless):>9} {cores:10.2f} {us:11.2f
       f"{lat.group(1) if lat else '-':>9} {lat.group(2) if lat else '-':>9} "
       f"{steady.group(2) if steady else '-':>13} {open(f'{work}/steady_cpu.txt').read().strip():>11} "
       f"{(backlog.group(1) + ' %') if backlog else '-':>12} "
-      f"{open(f'{work}/steal_ms.txt').read().strip():>9}")
+      f"{open(f'{work}/steal_ms.txt').read().strip():>9} {slow.group(1) if slow else '-':>8}")
 if not lossless:
     print(f"       (devices {len(counts)}/{n}, samples {samples}/{n * expected}, missing {missing}, "
           f"dropped {dropped.group(1) if dropped else 0} bytes, "

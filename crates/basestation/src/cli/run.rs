@@ -85,6 +85,8 @@ pub struct RunOutcome {
     pub notices: Vec<String>,
     /// Whether they were printed as they came (not with `--quiet`).
     pub notices_printed: bool,
+    /// Inputs the processing thread was slow to handle (steady state).
+    pub slow_inputs: crate::daemon::engine::SlowInputs,
 }
 
 /// Installs Ctrl-C / SIGTERM handling once; the flag asks every reader to stop.
@@ -232,8 +234,10 @@ pub fn run_with(
     while let Ok(input) = rx.try_recv() {
         engine.handle(input);
     }
+    let slow_inputs = engine.slow;
     let (streams, station, notices) = engine.finish();
     Ok(RunOutcome {
+        slow_inputs,
         streams,
         station,
         dropped_bytes: dropped.load(Ordering::Relaxed),
@@ -410,6 +414,26 @@ pub fn run(args: Args) -> Result<ExitCode> {
     let mut out = run_sources(&args, station)?;
     print_link_summary(&out);
     print_live_summary(&out.station);
+    let slow = out.slow_inputs;
+    if out.station.latency.count() > 0 {
+        // With the latency: a high p99 without slow inputs was time spent waiting for the core
+        // or in the input queue, not in decoding, calibration or tracking.
+        println!(
+            "  inputs taking over {:.0} ms to process after the first {:.0} s: {}{}",
+            crate::daemon::engine::SLOW_INPUT_S * 1e3,
+            crate::daemon::station::STEADY_AFTER_S,
+            slow.count,
+            if slow.count > 0 {
+                format!(
+                    " (longest {:.1} ms, at {:.1} s)",
+                    slow.longest_s * 1e3,
+                    slow.longest_at_s
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
     if let Some(dir) = &args.csv_dir {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         for ((stream, dev), c) in std::mem::take(&mut out.station.collected) {

@@ -1,7 +1,7 @@
 //! The processing thread: every stream through its own `pipeline::Pipeline`, events to sinks.
 
 use std::collections::BTreeMap;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use crossbeam_channel::{Receiver, RecvTimeoutError};
@@ -67,6 +67,25 @@ pub struct Engine<S: Sink> {
     pub print_notices: bool,
     last_tick: f64,
     events: Vec<Event>,
+    first_bytes_s: Option<f64>,
+    /// Inputs that took the processing thread longer than [`SLOW_INPUT_S`] to handle, from 5 s
+    /// after the first bytes (the start sets up every device).
+    pub slow: SlowInputs,
+}
+
+/// Handling time (s) above which an input counts as slow: the latency goal is a p99 of 5 ms.
+pub const SLOW_INPUT_S: f64 = 0.005;
+
+/// Inputs slow to handle: a high latency with none of them was spent waiting for the core or
+/// in the queue, not in the pipeline.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SlowInputs {
+    /// How many.
+    pub count: u64,
+    /// The longest handling time, s.
+    pub longest_s: f64,
+    /// Host time of the longest one, s since the daemon started.
+    pub longest_at_s: f64,
 }
 
 impl<S: Sink> Engine<S> {
@@ -80,6 +99,8 @@ impl<S: Sink> Engine<S> {
             print_notices: true,
             last_tick: 0.0,
             events: Vec::with_capacity(256),
+            first_bytes_s: None,
+            slow: SlowInputs::default(),
         }
     }
 
@@ -122,6 +143,7 @@ impl<S: Sink> Engine<S> {
                 let Some(st) = self.streams.get_mut(&stream) else {
                     return;
                 };
+                let started = Instant::now();
                 let mut events = std::mem::take(&mut self.events);
                 events.clear();
                 st.pipeline
@@ -131,6 +153,16 @@ impl<S: Sink> Engine<S> {
                 self.events = events;
                 self.tick(host_time_s);
                 self.each_sink(|s| s.end_of_input());
+                let took = started.elapsed().as_secs_f64();
+                let first = *self.first_bytes_s.get_or_insert(host_time_s);
+                if took > SLOW_INPUT_S && host_time_s >= first + super::station::STEADY_AFTER_S {
+                    let slow = &mut self.slow;
+                    slow.count += 1;
+                    if took > slow.longest_s {
+                        slow.longest_s = took;
+                        slow.longest_at_s = host_time_s;
+                    }
+                }
             }
             Input::Closed { stream, reason } => {
                 if let Some(st) = self.streams.get_mut(&stream) {
@@ -180,5 +212,60 @@ impl<S: Sink> Engine<S> {
     pub fn finish(mut self) -> (BTreeMap<StreamId, StreamState>, S, Vec<String>) {
         self.each_sink(|s| s.finish());
         (self.streams, self.sink, self.notices)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sleeps in `raw` for the milliseconds given with an input's host time.
+    struct Sleepy {
+        slow_at: Vec<(f64, u64)>,
+    }
+
+    impl Sink for Sleepy {
+        fn name(&self) -> &str {
+            "sleepy"
+        }
+        fn raw(&mut self, _: StreamId, host_time_s: f64, _: &[u8]) -> Result<()> {
+            if let Some(&(_, ms)) = self.slow_at.iter().find(|(t, _)| *t == host_time_s) {
+                std::thread::sleep(Duration::from_millis(ms));
+            }
+            Ok(())
+        }
+        fn event(&mut self, _: StreamId, _: f64, _: &Event) -> Result<()> {
+            Ok(())
+        }
+    }
+
+    fn bytes(host_time_s: f64) -> Input {
+        Input::Bytes {
+            stream: 0,
+            host_time_s,
+            data: vec![0; 8],
+        }
+    }
+
+    /// Slow inputs are counted from STEADY_AFTER_S after the first bytes on, with the longest
+    /// one's time; the start's are not. (The start's is the slowest of all, so counting it
+    /// would show as the longest; a busy test machine can only add counts, not remove them.)
+    #[test]
+    fn slow_inputs_are_counted_in_steady_state_only() {
+        let mut e = Engine::new(Sleepy {
+            slow_at: vec![(1.0, 80), (7.0, 40), (8.0, 20)],
+        });
+        e.print_notices = false;
+        e.handle(Input::Opened {
+            stream: 0,
+            label: "test".into(),
+        });
+        for t in [0.5, 1.0, 3.0, 6.0, 7.0, 7.5, 8.0, 9.0] {
+            e.handle(bytes(t));
+        }
+        let s = e.slow;
+        assert!(s.count >= 2, "{s:?}");
+        assert_eq!(s.longest_at_s, 7.0, "{s:?}");
+        assert!((0.040..0.080).contains(&s.longest_s), "{s:?}");
     }
 }
