@@ -214,8 +214,9 @@ impl Writer {
             .unwrap_or_else(|_| Vec::with_capacity(HAND_OVER_OPS + 1024));
         let batch = std::mem::replace(&mut self.batch, next);
         let n = batch.len() as u64;
+        // Counted before the send: the recording thread may write the batch before `send`
+        // returns, and subtracts it then.
         let behind = self.backlog.fetch_add(n, Ordering::Relaxed);
-        self.peak_backlog = self.peak_backlog.max(behind + n);
         let res = if self.wait_when_full {
             tx.send(batch).map_err(|_| ())
         } else {
@@ -224,13 +225,16 @@ impl Writer {
                 Err(TrySendError::Full(_)) => {
                     self.backlog.fetch_sub(n, Ordering::Relaxed);
                     self.dropped += n;
-                    Ok(())
+                    return None;
                 }
                 Err(TrySendError::Disconnected(_)) => Err(()),
             }
         };
         match res {
-            Ok(()) => None,
+            Ok(()) => {
+                self.peak_backlog = self.peak_backlog.max(behind + n);
+                None
+            }
             Err(()) => {
                 self.tx = None;
                 let msg = self.join().err().map_or_else(
