@@ -256,7 +256,7 @@ fn past_the_index_limit_chunks_go_without_message_indexes_and_nothing_is_lost() 
             by_chunk.push((m.channel.id, m.sequence, m.log_time, m.data.into_owned()));
         }
         // The `mcap` crate refuses (BadIndex) to list the message indexes of a chunk without
-        // any, as it documents; its readers scan such chunks.
+        // any, as its source notes; its readers scan such chunks.
         if !ci.message_index_offsets.is_empty() {
             for (_, entries) in summary.read_message_indexes(&bytes, ci).unwrap() {
                 by_index += entries.len();

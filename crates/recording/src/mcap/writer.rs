@@ -26,14 +26,15 @@ pub struct RecorderOptions {
     /// record per channel in it and an entry per channel in the summary's chunk index, and at
     /// 1 MiB (three messages per channel) those indexes were larger than the compressed data.
     /// Against 1 MiB: the recording thread −12 % instructions per sample, the file −19 %
-    /// (BENCHMARKS.md, session 8). One device fills 8 MiB in a minute, so its chunks are closed
+    /// (BENCHMARKS.md, session 8). One device fills 8 MiB in about 35 s, so its chunks are closed
     /// by the flush instead, as before.
     pub chunk_size: u64,
     /// Largest size of the summary's chunk index, bytes, which is kept in memory until the
     /// file is finished. Past it, later chunks are written without message indexes, which MCAP
     /// allows (readers then scan those chunks to find a topic's messages), so that a long
     /// recording of many devices cannot grow the process without bound. Default 256 MiB: about
-    /// five hours of a thousand devices with 8 MiB chunks, years of one device.
+    /// five minutes of a thousand devices with 8 MiB chunks (their chunk index grows by ≈ 0.9 MB
+    /// per second: about 3,000 channels in each of 29 chunks a second), weeks of one device.
     pub index_limit_bytes: u64,
     /// Longest log-time span between flushes, ns: a chunk is closed and the file flushed when a
     /// message arrives this long after the last flush, or when [`Recorder::maybe_flush`] sees it.
