@@ -68,8 +68,9 @@ pub struct Engine<S: Sink> {
     last_tick: f64,
     events: Vec<Event>,
     first_bytes_s: Option<f64>,
-    /// Inputs that took the processing thread longer than [`SLOW_INPUT_S`] to handle, from 5 s
-    /// after the first bytes (the start sets up every device).
+    /// Inputs that took the processing thread longer than [`SLOW_INPUT_S`] to handle, from
+    /// [`STEADY_AFTER_S`](super::station::STEADY_AFTER_S) after the first bytes (the start sets
+    /// up every device).
     pub slow: SlowInputs,
 }
 

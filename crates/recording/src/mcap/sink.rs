@@ -13,8 +13,8 @@ use std::io::{self, Cursor, Write};
 
 use binrw::BinWrite;
 use mcap::records::{
-    DataEnd, Footer, Header, MessageIndexEntry, MetadataIndex, SchemaHeader, Statistics,
-    SummaryOffset, op,
+    ChunkIndex, DataEnd, Footer, Header, MessageIndexEntry, MetadataIndex, SchemaHeader,
+    Statistics, SummaryOffset, op,
 };
 
 /// `Channel`, `Metadata` and the other record bodies as the `mcap` crate lays them out.
@@ -37,7 +37,6 @@ pub(crate) struct McapSink<W: Write> {
     compressor: zstd::bulk::Compressor<'static>,
     compressed: Vec<u8>,
     index_buf: Vec<u8>,
-    offsets_buf: Vec<u8>,
     /// Summary material: schema and channel records as written, per-channel message counts.
     schemas: Vec<u8>,
     channels: Vec<u8>,
@@ -46,7 +45,8 @@ pub(crate) struct McapSink<W: Write> {
     /// The summary's chunk index records, encoded as they are made (10 bytes per channel in
     /// each chunk, instead of a `ChunkIndex` with a `BTreeMap` each). They stay in memory until
     /// the summary is written, so their size is capped (`index_limit`): a thousand devices in
-    /// 1 MiB chunks grew the daemon by ≈ 8 MB per second of recording.
+    /// 1 MiB chunks grew the daemon by ≈ 8 MB per second of recording. While they are under the
+    /// cap every chunk is indexed; past it none is (see [`indexing`](Self::indexing)).
     chunk_index_records: Vec<u8>,
     chunk_count: u32,
     /// Size of `chunk_index_records` past which chunks are written without message indexes.
@@ -177,7 +177,6 @@ impl<W: Write> McapSink<W> {
             compressor: zstd::bulk::Compressor::new(zstd_level)?,
             compressed: Vec::new(),
             index_buf: Vec::new(),
-            offsets_buf: Vec::new(),
             schemas: Vec::new(),
             channels: Vec::new(),
             channel_counts: Vec::new(),
@@ -275,15 +274,18 @@ impl<W: Write> McapSink<W> {
         if self.chunk.records.len() >= self.chunk_target {
             self.close_chunk()?;
         }
+        let indexing = self.indexing();
         let c = &mut self.chunk;
-        let entries = &mut c.index[ch];
-        if entries.is_empty() {
-            c.touched.push(channel_id);
+        if indexing {
+            let entries = &mut c.index[ch];
+            if entries.is_empty() {
+                c.touched.push(channel_id);
+            }
+            entries.push(MessageIndexEntry {
+                log_time,
+                offset: c.records.len() as u64,
+            });
         }
-        entries.push(MessageIndexEntry {
-            log_time,
-            offset: c.records.len() as u64,
-        });
         widen(&mut c.bounds, log_time);
         let r = &mut c.records;
         r.reserve(MESSAGE_HEADER_LEN + len_hint);
@@ -302,6 +304,13 @@ impl<W: Write> McapSink<W> {
         self.message_count += 1;
         widen(&mut self.bounds, log_time);
         Ok(())
+    }
+
+    /// Whether the open chunk gets message indexes: its channels' entries are only collected
+    /// while the summary's chunk index is under the cap. That index grows only when a chunk
+    /// closes, so the answer holds for a whole chunk.
+    fn indexing(&self) -> bool {
+        self.chunk_index_records.len() < self.index_limit
     }
 
     /// Writes a metadata record to the data section (after the open chunk, which it closes)
@@ -363,24 +372,15 @@ impl<W: Write> McapSink<W> {
         let chunk_length = self.pos + self.pending.len() as u64 - chunk_start;
         // Message indexes in channel order, as the `mcap` crate writes them.
         self.chunk.touched.sort_unstable();
-        // The chunk index's map of message index offsets, encoded in place (u32 byte length,
-        // then channel id and offset per entry, in channel order); the rest of the record is
-        // filled in around it below.
-        let mut offsets = std::mem::take(&mut self.offsets_buf);
-        offsets.clear();
-        let index_start = self.pos + self.pending.len() as u64;
-        let indexing = self.chunk_index_records.len() < self.index_limit;
-        if !indexing {
+        // A chunk past the cap has no entries and no touched channels: no message indexes.
+        if !self.indexing() {
             self.unindexed_chunks += 1;
         }
+        let mut offsets = Vec::with_capacity(self.chunk.touched.len());
+        let index_start = self.pos + self.pending.len() as u64;
         for &ch in &self.chunk.touched {
             let entries = &mut self.chunk.index[usize::from(ch)];
-            if !indexing {
-                entries.clear();
-                continue;
-            }
-            offsets.extend_from_slice(&ch.to_le_bytes());
-            offsets.extend_from_slice(&(self.pos + self.pending.len() as u64).to_le_bytes());
+            offsets.push((ch, self.pos + self.pending.len() as u64));
             let buf = &mut self.index_buf;
             buf.clear();
             buf.extend_from_slice(&ch.to_le_bytes());
@@ -397,20 +397,21 @@ impl<W: Write> McapSink<W> {
             })?;
         }
         let message_index_length = self.pos + self.pending.len() as u64 - index_start;
-        let compressed_size = self.compressed.len() as u64;
-        let uncompressed_size = self.chunk.records.len() as u64;
+        // Sorted already: collecting builds the map in bulk instead of one insert per channel.
+        let index = ChunkIndex {
+            message_start_time: start,
+            message_end_time: end,
+            chunk_start_offset: chunk_start,
+            chunk_length,
+            message_index_offsets: offsets.into_iter().collect(),
+            message_index_length,
+            compression: "zstd".to_string(),
+            compressed_size: self.compressed.len() as u64,
+            uncompressed_size: self.chunk.records.len() as u64,
+        };
         record(&mut self.chunk_index_records, op::CHUNK_INDEX, |b| {
-            for v in [start, end, chunk_start, chunk_length] {
-                b.extend_from_slice(&v.to_le_bytes());
-            }
-            put_bytes_u32(b, &offsets)?;
-            b.extend_from_slice(&message_index_length.to_le_bytes());
-            put_bytes_u32(b, b"zstd")?;
-            b.extend_from_slice(&compressed_size.to_le_bytes());
-            b.extend_from_slice(&uncompressed_size.to_le_bytes());
-            Ok(())
+            put(b, &index)
         })?;
-        self.offsets_buf = offsets;
         self.chunk_count += 1;
         self.chunk.touched.clear();
         self.chunk.records.clear();
