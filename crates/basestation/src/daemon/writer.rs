@@ -114,8 +114,9 @@ pub enum Op {
 pub struct Writer {
     tx: Option<Sender<Vec<Op>>>,
     /// Emptied batches coming back from the recording thread, to be filled again: a fresh
-    /// 400 KB batch per hand-over cost page faults in one thread and a cross-arena free in the
-    /// other, about 2 % of the daemon's CPU at a thousand devices.
+    /// 400 KB batch per hand-over meant page faults in one thread and a cross-arena free in the
+    /// other (page faults and allocator work together were ≈ 3 % of the daemon's perf samples
+    /// at a thousand devices, these batches part of it).
     spare: Receiver<Vec<Op>>,
     thread: Option<std::thread::JoinHandle<Result<RecorderStats>>>,
     batch: Vec<Op>,
