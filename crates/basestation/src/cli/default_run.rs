@@ -17,9 +17,9 @@ use nalgebra::Vector3;
 use recording::mcap::{RecorderOptions, SessionInfo};
 use recording::{ReadOptions, Recording};
 
-use crate::daemon::feed::Feed;
-use crate::daemon::simsource::{self, SimOptions};
-use crate::daemon::station::Station;
+use daemon::feed::Feed;
+use daemon::simsource::{self, SimOptions};
+use daemon::station::Station;
 
 /// Channel settings of the default walk: 1 % independent loss, Gilbert–Elliott bursts and a
 /// bit-error rate that corrupts about 1 % of packets (rejected by the radio CRC).
@@ -103,7 +103,7 @@ pub fn run() -> Result<ExitCode> {
     );
     // The daemon also calibrates and tracks live, as `run --calibration --track` does; the
     // poses go into the recording and are checked against the offline track below.
-    let live = crate::daemon::live::LiveOptions {
+    let live = daemon::live::LiveOptions {
         calibration: Some(
             calib::file::CalibrationFile::parse(&cal_text)
                 .with_context(|| format!("{}", cal.display()))?,
@@ -258,7 +258,7 @@ pub fn run() -> Result<ExitCode> {
 }
 
 fn st_decoder_dropped(
-    streams: &std::collections::BTreeMap<u32, crate::daemon::engine::StreamState>,
+    streams: &std::collections::BTreeMap<u32, daemon::engine::StreamState>,
 ) -> u64 {
     streams
         .values()

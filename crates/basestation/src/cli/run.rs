@@ -9,12 +9,12 @@ use anyhow::{Context, Result, bail};
 use recording::Recording;
 use recording::mcap::{RecorderOptions, SessionInfo};
 
-use crate::daemon::engine::{Engine, StreamState};
-use crate::daemon::feed::Feed;
-use crate::daemon::live::LiveOptions;
-use crate::daemon::source::SourceSpec;
-use crate::daemon::station::Station;
-use crate::daemon::{net, replay, serial};
+use daemon::engine::{Engine, StreamState};
+use daemon::feed::Feed;
+use daemon::live::LiveOptions;
+use daemon::source::SourceSpec;
+use daemon::station::Station;
+use daemon::{net, replay, serial};
 
 /// Arguments of `basestation run`.
 #[derive(clap::Args, Debug, Clone)]
@@ -86,7 +86,7 @@ pub struct RunOutcome {
     /// Whether they were printed as they came (not with `--quiet`).
     pub notices_printed: bool,
     /// Inputs the processing thread was slow to handle (steady state).
-    pub slow_inputs: crate::daemon::engine::SlowInputs,
+    pub slow_inputs: daemon::engine::SlowInputs,
 }
 
 /// Installs Ctrl-C / SIGTERM handling once; the flag asks every reader to stop.
@@ -128,11 +128,11 @@ pub fn spawn_sources(
                 std::thread::spawn(move || replay::run(f, &path))
             }
             SourceSpec::Sim { scenario, sets } => {
-                let opts = crate::daemon::simsource::SimOptions {
+                let opts = daemon::simsource::SimOptions {
                     realtime,
                     ..Default::default()
                 };
-                crate::daemon::simsource::spawn_with(f, &scenario, &sets, opts)?.thread
+                daemon::simsource::spawn_with(f, &scenario, &sets, opts)?.thread
             }
         };
         handles.push(h);
@@ -200,7 +200,7 @@ pub fn live_options(args: &Args) -> Result<(LiveOptions, Option<String>)> {
 /// Runs the processing loop over readers already started on `feed`.
 pub fn run_with(
     feed: Feed,
-    rx: crossbeam_channel::Receiver<crate::daemon::feed::Input>,
+    rx: crossbeam_channel::Receiver<daemon::feed::Input>,
     handles: Vec<std::thread::JoinHandle<()>>,
     station: Station,
     duration: Option<f64>,
@@ -247,7 +247,7 @@ pub fn run_with(
 }
 
 /// One latency line of the summary (nothing when no pose was timed).
-fn print_latency(what: &str, l: &crate::daemon::live::Latency) {
+fn print_latency(what: &str, l: &daemon::live::Latency) {
     if let (Some(p50), Some(p99), Some(max)) = (l.quantile_s(0.5), l.quantile_s(0.99), l.max_s()) {
         println!(
             "  {what}: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
@@ -374,7 +374,7 @@ pub fn print_live_summary(st: &Station) {
     print_latency(
         &format!(
             "after the first {:.0} s",
-            crate::daemon::station::STEADY_AFTER_S
+            daemon::station::STEADY_AFTER_S
         ),
         &st.latency_steady,
     );
@@ -420,8 +420,8 @@ pub fn run(args: Args) -> Result<ExitCode> {
         // or in the input queue, not in decoding, calibration or tracking.
         println!(
             "  inputs taking over {:.0} ms to process after the first {:.0} s: {}{}",
-            crate::daemon::engine::SLOW_INPUT_S * 1e3,
-            crate::daemon::station::STEADY_AFTER_S,
+            daemon::engine::SLOW_INPUT_S * 1e3,
+            daemon::station::STEADY_AFTER_S,
             slow.count,
             if slow.count > 0 {
                 format!(
@@ -489,7 +489,7 @@ pub fn run(args: Args) -> Result<ExitCode> {
         if peak > 0 {
             println!(
                 "  recording backlog: peak {peak} messages ({:.0} % of the queue's room)",
-                peak as f64 * 100.0 / crate::daemon::writer::QUEUE_ROOM_OPS as f64
+                peak as f64 * 100.0 / daemon::writer::QUEUE_ROOM_OPS as f64
             );
         }
         let dropped = out.station.recording_dropped();

@@ -159,12 +159,13 @@ mod tests {
         let truth = Vector3::new(0.3, -9.7, 1.2);
         let raw: [f64; 3] = t.measure(&truth).into();
         let (a, g) = c.imu(raw, raw);
-        let mut offline = vec![raw];
-        crate::cli::apply::correct(&section(&t), &mut offline).unwrap();
+        // `apply`'s arithmetic, A' = S⁻¹A − B (the CLI's tests check it bit for bit against
+        // `apply` itself, which this crate must not know).
+        let offline: [f64; 3] = (t.correction().unwrap() * Vector3::from(raw) - t.b).into();
         for k in 0..3 {
             assert!((a[k] - truth[k]).abs() < 1e-12);
             assert!((g[k] - truth[k]).abs() < 1e-12);
-            assert_eq!(a[k], offline[0][k], "same arithmetic as `apply`");
+            assert_eq!(a[k], offline[k], "same arithmetic as `apply`");
         }
         assert_eq!(c.mag(raw), raw, "no mag section: unchanged");
     }

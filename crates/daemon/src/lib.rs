@@ -4,6 +4,7 @@
 //! one processing thread decodes, calibrates, tracks and collects; one recording thread encodes
 //! and writes the MCAP file. Live sources never block on a full queue (they drop and count),
 //! replayed and simulated sources wait (no loss).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 pub mod correct;
 pub mod engine;
