@@ -42,6 +42,8 @@ pub struct DeviceStats {
     pub drift_ppm: Option<f64>,
     /// RSSI of the last packet, dBm.
     pub last_rssi_dbm: Option<f64>,
+    /// Link quality indicator of the last packet (CC1101 LQI, 0–127, lower is better).
+    pub last_lqi: Option<u8>,
     /// Firmware version from INFO.
     pub firmware_version: Option<u16>,
 }
@@ -87,10 +89,12 @@ impl DeviceState {
         rx_time_s: f64,
         host_time_s: f64,
         rssi_dbm: f64,
+        lqi: u8,
         on_event: &mut impl FnMut(Event),
     ) {
         let device = self.stats.address;
         self.stats.last_rssi_dbm = Some(rssi_dbm);
+        self.stats.last_lqi = Some(lqi);
         let seq_lost = match self.last_seq {
             Some(last) if packet.sequence == last => {
                 self.stats.duplicates += 1;

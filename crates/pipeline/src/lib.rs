@@ -93,11 +93,11 @@ impl Pipeline {
                     let rx_time_s = self.rx_clock.unwrap(rx.timestamp_us) as f64 * 1e-6;
                     let address = rx.frame.address();
                     let packet = rx.frame.to_packet();
-                    let rssi_dbm = rx.rssi_dbm();
+                    let (rssi_dbm, lqi) = (rx.rssi_dbm(), rx.lqi());
                     let cfg = &self.cfg;
                     let dev = self.devices[usize::from(address)]
                         .get_or_insert_with(|| Box::new(DeviceState::new(address, cfg)));
-                    dev.on_packet(&packet, rx_time_s, host_time_s, rssi_dbm, on_event);
+                    dev.on_packet(&packet, rx_time_s, host_time_s, rssi_dbm, lqi, on_event);
                 }
                 Ok(UsbFrame::Status(status)) => {
                     self.rx_clock.unwrap(status.timestamp_us);

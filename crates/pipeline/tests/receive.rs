@@ -116,6 +116,8 @@ fn every_sample_arrives_in_order_with_counter_wraps() {
     let d = p.device(7).unwrap();
     assert_eq!(d.samples, 160_000);
     assert_eq!((d.samples_missing, d.gaps, d.packets_lost), (0, 0, 0));
+    // The link quality of the last packet, as the receiver reported it (LQI 20, CRC_OK set).
+    assert_eq!(d.last_lqi, Some(20));
     // Values are the datasheet conversions of the counts sent.
     let s = events.iter().find_map(|e| match e {
         Event::Imu(s) if s.index == 65_010 => Some(*s),
