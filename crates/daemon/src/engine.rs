@@ -7,6 +7,7 @@ use anyhow::Result;
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use pipeline::{Event, Pipeline, PipelineConfig};
 
+use super::config::{Notice, NoticeFn, NoticeKind};
 use super::feed::{Input, StreamId};
 
 /// A consumer of the decoded stream (recorder, tracker, live statistics).
@@ -39,6 +40,9 @@ pub trait Sink {
     fn tick(&mut self, _host_time_s: f64) -> Result<()> {
         Ok(())
     }
+    /// Called after each input and idle tick with every stream's state (the live tap's
+    /// publication point); `last` once at the end, after [`Sink::finish`].
+    fn publish(&mut self, _streams: &BTreeMap<StreamId, StreamState>, _last: bool) {}
     /// End of the run: flush and close.
     fn finish(&mut self) -> Result<()> {
         Ok(())
@@ -63,8 +67,8 @@ pub struct Engine<S: Sink> {
     alive: bool,
     /// Notices shown to the user, in order.
     pub notices: Vec<String>,
-    /// Whether notices are printed as they come.
-    pub print_notices: bool,
+    /// Told of every notice as it comes.
+    pub on_notice: Option<NoticeFn>,
     last_tick: f64,
     events: Vec<Event>,
     first_bytes_s: Option<f64>,
@@ -97,7 +101,7 @@ impl<S: Sink> Engine<S> {
             sink,
             alive: true,
             notices: Vec::new(),
-            print_notices: true,
+            on_notice: None,
             last_tick: 0.0,
             events: Vec::with_capacity(256),
             first_bytes_s: None,
@@ -106,10 +110,19 @@ impl<S: Sink> Engine<S> {
     }
 
     fn notice(&mut self, msg: String) {
-        if self.print_notices {
-            eprintln!("basestation: {msg}");
+        if let Some(f) = &self.on_notice {
+            f(&Notice {
+                kind: NoticeKind::Source,
+                text: msg.clone(),
+            });
         }
         self.notices.push(msg);
+    }
+
+    fn publish(&mut self) {
+        if self.alive {
+            self.sink.publish(&self.streams, false);
+        }
     }
 
     fn each_sink(&mut self, mut f: impl FnMut(&mut S) -> Result<()>) {
@@ -154,6 +167,7 @@ impl<S: Sink> Engine<S> {
                 self.events = events;
                 self.tick(host_time_s);
                 self.each_sink(|s| s.end_of_input());
+                self.publish();
                 let took = started.elapsed().as_secs_f64();
                 let first = *self.first_bytes_s.get_or_insert(host_time_s);
                 if took > SLOW_INPUT_S && host_time_s >= first + super::station::STEADY_AFTER_S {
@@ -199,6 +213,7 @@ impl<S: Sink> Engine<S> {
                 Err(RecvTimeoutError::Timeout) => {
                     self.tick(now_s());
                     self.each_sink(|s| s.end_of_input());
+                    self.publish();
                 }
                 Err(RecvTimeoutError::Disconnected) => break,
             }
@@ -209,9 +224,11 @@ impl<S: Sink> Engine<S> {
         }
     }
 
-    /// Finishes the sink; returns streams, sink and notices.
+    /// Finishes the sink and has it publish its last; returns streams, sink and notices.
     pub fn finish(mut self) -> (BTreeMap<StreamId, StreamState>, S, Vec<String>) {
         self.each_sink(|s| s.finish());
+        // Even after a sink error: subscribers are owed the end of the run.
+        self.sink.publish(&self.streams, true);
         (self.streams, self.sink, self.notices)
     }
 }
@@ -256,7 +273,6 @@ mod tests {
         let mut e = Engine::new(Sleepy {
             slow_at: vec![(1.0, 80), (7.0, 40), (8.0, 20)],
         });
-        e.print_notices = false;
         e.handle(Input::Opened {
             stream: 0,
             label: "test".into(),

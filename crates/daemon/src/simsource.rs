@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 use sim::run::RunStats;
 use sim::scenario::{Experiment, ScenarioFile};
 
+use super::config::{SimProgress, SimProgressFn};
 use super::feed::{Feed, StreamId};
 
 /// Bytes handed over per chunk (about 60 USB frames, ~0.4 s of data at 640 Hz).
@@ -114,14 +115,14 @@ impl Write for FeedWriter {
 }
 
 /// Options of a simulated source.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Clone, Default)]
 pub struct SimOptions {
     /// Pace the stream to real time.
     pub realtime: bool,
     /// Keep the ground truth for error figures.
     pub keep_truth: bool,
-    /// Show a progress bar over simulated time.
-    pub progress: bool,
+    /// Told of the simulated time reached once per simulated second.
+    pub progress: Option<SimProgressFn>,
 }
 
 /// Starts `scenario` as a byte source.
@@ -131,7 +132,17 @@ pub fn spawn_with(
     sets: &[String],
     opts: SimOptions,
 ) -> Result<SimHandle> {
-    let exp = experiment(scenario, sets)?;
+    spawn_experiment(feed, experiment(scenario, sets)?, scenario, sets, opts)
+}
+
+/// Starts `exp` (the experiment of `scenario` with `sets`) as a byte source.
+pub fn spawn_experiment(
+    feed: Feed,
+    exp: Experiment,
+    scenario: &str,
+    sets: &[String],
+    opts: SimOptions,
+) -> Result<SimHandle> {
     let result = Arc::new(Mutex::new(SimResult::default()));
     let r = result.clone();
     // The settings are part of the label: two simulated receivers of one scenario differ by
@@ -140,9 +151,8 @@ pub fn spawn_with(
         .chain(sets.iter().cloned())
         .collect::<Vec<_>>()
         .join(",");
-    let prefix = label.clone();
     let thread = std::thread::spawn(move || {
-        let stream = feed.open(label);
+        let stream = feed.open(label.clone());
         let sim_time = Arc::new(AtomicU64::new(0f64.to_bits()));
         let writer = FeedWriter {
             feed: feed.clone(),
@@ -151,17 +161,7 @@ pub fn spawn_with(
             buf: Vec::with_capacity(CHUNK + 128),
             realtime: opts.realtime.then(Instant::now),
         };
-        let bar = opts.progress.then(|| {
-            let b = indicatif::ProgressBar::new((exp.duration_s * 10.0) as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{prefix} [{bar:40}] {msg} ({elapsed}, eta {eta})",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b.set_prefix(prefix);
-            b
-        });
+        let duration_s = exp.duration_s;
         let mut truth = Vec::new();
         let run = exp.run(writer, |k, s| {
             sim_time.store(s.t.to_bits(), Ordering::Relaxed);
@@ -169,14 +169,23 @@ pub fn spawn_with(
                 truth.push(TruthPoint { k, pos: s.pos });
             }
             if k % 640 == 0
-                && let Some(b) = &bar
+                && let Some(f) = &opts.progress
             {
-                b.set_position((s.t * 10.0) as u64);
-                b.set_message(format!("{:.0} s simulated", s.t));
+                f(&SimProgress {
+                    label: &label,
+                    simulated_s: s.t,
+                    duration_s,
+                    finished: false,
+                });
             }
         });
-        if let Some(b) = bar {
-            b.finish_and_clear();
+        if let Some(f) = &opts.progress {
+            f(&SimProgress {
+                label: &label,
+                simulated_s: duration_s,
+                duration_s,
+                finished: true,
+            });
         }
         let mut res = r.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         res.truth = truth;

@@ -9,9 +9,12 @@ use pipeline::{Event, RecordingBuilder};
 use recording::mcap::{DeviceId, RecorderOptions, SessionInfo, TempSensor};
 use serde::Serialize;
 
-use super::engine::Sink;
+use super::config::{Notice, NoticeFn, NoticeKind};
+use super::engine::{Sink, StreamState};
 use super::feed::StreamId;
 use super::live::{DeviceLive, Latency, LiveDevices, LiveOptions};
+use super::tap::Tap;
+use super::tap::collect::Collector;
 use super::writer::{Op, Writer};
 
 /// The host clock, s since the session started (the feed's clock).
@@ -105,6 +108,10 @@ pub struct Station {
     clock: Option<Clock>,
     /// Things worth telling the user that are not errors (tracker restarts, …).
     pub notices: Vec<String>,
+    on_notice: Option<NoticeFn>,
+    tap: Option<Collector>,
+    /// Whether the input being handled is collected for the tap.
+    tapping: bool,
 }
 
 impl Station {
@@ -149,7 +156,29 @@ impl Station {
             pose_arrivals: Vec::new(),
             clock: None,
             notices: Vec::new(),
+            on_notice: None,
+            tap: None,
+            tapping: false,
         })
+    }
+
+    /// Tells `on_notice` when the recording stops early, as it happens.
+    pub fn with_notices(mut self, on_notice: Option<NoticeFn>) -> Self {
+        self.on_notice = on_notice;
+        self
+    }
+
+    /// Publishes on `tap`, at its interval on `clock` (the feed's clock).
+    pub fn with_tap(mut self, tap: Tap, clock: Clock) -> Self {
+        let calibrated = self.live_opts.calibration.is_some();
+        let tracking = self.live_opts.track.is_some();
+        self.tap = Some(Collector::new(tap, clock, calibrated, tracking));
+        self
+    }
+
+    /// What the tap published over the run.
+    pub fn tap_stats(&self) -> super::tap::TapStats {
+        self.tap.as_ref().map(|t| t.stats).unwrap_or_default()
     }
 
     /// Applies `opts` (calibration, tracking) to every device from now on. Fails when the
@@ -222,21 +251,27 @@ impl Station {
     }
 
     /// Live processing of one IMU sample: correction, tracking, pose recording, latency.
+    /// Returns the corrected specific force (m/s²) and angular rate (rad/s).
     fn live_imu(
         &mut self,
         stream: StreamId,
         dev: DeviceId,
         ns: u64,
         s: &pipeline::ImuSample,
-    ) -> Result<()> {
+    ) -> Result<([f64; 3], [f64; 3])> {
         let live = self.live_device(stream, s.device)?;
-        let (_, _, pose) = live.imu(s);
+        let (a, g, pose) = live.imu(s);
         if let Some((p, keep)) = pose {
             self.link.poses += 1;
             if self.clock.is_some() {
                 self.pose_arrivals.push(s.host_time_s);
             }
             if keep {
+                if self.tapping
+                    && let Some(t) = self.tap.as_mut()
+                {
+                    t.pose(s.device, &p);
+                }
                 self.op(Op::Pose {
                     dev,
                     ns,
@@ -245,7 +280,7 @@ impl Station {
                 });
             }
         }
-        Ok(())
+        Ok((a, g))
     }
 
     /// Hands the recording batch over (when full, or now if `force`); a recording that failed
@@ -253,7 +288,12 @@ impl Station {
     fn hand_over(&mut self, force: bool) {
         if let Some(msg) = self.writer.as_mut().and_then(|w| w.hand_over(force)) {
             let msg = format!("ERROR: recording stopped: {msg} (the live pipeline goes on)");
-            eprintln!("basestation: {msg}");
+            if let Some(f) = &self.on_notice {
+                f(&Notice {
+                    kind: NoticeKind::RecordingStopped,
+                    text: msg.clone(),
+                });
+            }
             self.notices.push(msg);
         }
     }
@@ -309,6 +349,14 @@ impl Sink for Station {
     /// left the cache by its next packet, and fetching it ahead overlaps the misses with the
     /// current device's work: BENCHMARKS.md, tracker prefetch).
     fn events(&mut self, stream: StreamId, host_time_s: f64, evs: &[Event]) -> Result<()> {
+        // The tap's one check per input when nobody listens.
+        self.tapping = match self.tap.as_mut() {
+            Some(t) => {
+                let labels = &self.labels;
+                t.begin_input(stream, || labels.get(&stream).cloned().unwrap_or_default())
+            }
+            None => false,
+        };
         let tracking = self.live_opts.track.is_some();
         let mut current = None;
         for (i, ev) in evs.iter().enumerate() {
@@ -358,8 +406,15 @@ impl Sink for Station {
                     gyro_radps: s.gyro_radps,
                     accel_mps2: s.accel_mps2,
                 });
-                if self.is_live() {
-                    self.live_imu(stream, dev, ns, s)?;
+                let (accel, gyro) = if self.is_live() {
+                    self.live_imu(stream, dev, ns, s)?
+                } else {
+                    (s.accel_mps2, s.gyro_radps)
+                };
+                if self.tapping
+                    && let Some(t) = self.tap.as_mut()
+                {
+                    t.sample(s, accel, gyro);
                 }
             }
             Event::Aux(a) => {
@@ -368,8 +423,18 @@ impl Sink for Station {
                 {
                     c.builder.push(ev);
                 }
+                let mut mag = a.mag_ut;
                 if self.is_live() {
-                    self.live_device(stream, a.device)?.aux(a);
+                    let live = self.live_device(stream, a.device)?;
+                    live.aux(a);
+                    if let (Some(c), Some(m)) = (&live.corrector, mag) {
+                        mag = Some(c.mag(m));
+                    }
+                }
+                if self.tapping
+                    && let Some(t) = self.tap.as_mut()
+                {
+                    t.aux(a, mag, host_time_s);
                 }
                 let dev = self.device_id(stream, a.device);
                 let seq = (a.index & 0xFFFF_FFFF) as u32;
@@ -469,8 +534,17 @@ impl Sink for Station {
         Ok(())
     }
 
+    fn publish(&mut self, streams: &BTreeMap<StreamId, StreamState>, last: bool) {
+        if let Some(t) = self.tap.as_mut() {
+            t.publish(streams, &self.receivers, last);
+        }
+    }
+
     /// Link statistics once a second and the recorder's flush timer, then a hand-over.
     fn tick(&mut self, host_time_s: f64) -> Result<()> {
+        if let Some(t) = self.tap.as_mut() {
+            t.check();
+        }
         let ns = self.ns(host_time_s);
         if self.writer.is_some() {
             if host_time_s - self.last_stats_s >= 1.0 {
@@ -491,6 +565,9 @@ impl Sink for Station {
     fn finish(&mut self) -> Result<()> {
         // The trackers hold the last look-ahead's worth of poses back; they are output now.
         let keys: Vec<(StreamId, u8)> = self.live.keys().collect();
+        if let Some(t) = self.tap.as_mut() {
+            t.check();
+        }
         for (stream, address) in keys {
             let dev = self.device_id(stream, address);
             let rest = self
@@ -501,6 +578,11 @@ impl Sink for Station {
             self.link.poses += rest.len() as u64;
             for (p, keep) in rest {
                 if keep {
+                    if let Some(t) = self.tap.as_mut().filter(|t| t.is_on()) {
+                        let labels = &self.labels;
+                        let label = || labels.get(&stream).cloned().unwrap_or_default();
+                        t.pose_of(stream, label, address, &p);
+                    }
                     let ns = self.ns(self.link.host_time_s);
                     self.op(Op::Pose {
                         dev,

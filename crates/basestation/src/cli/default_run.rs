@@ -11,15 +11,13 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use std::sync::{Arc, Mutex, PoisonError};
+
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use daemon::{DaemonConfig, SimProgress, SimProgressFn, SourceSpec, simsource};
 use nalgebra::Vector3;
-use recording::mcap::{RecorderOptions, SessionInfo};
 use recording::{ReadOptions, Recording};
-
-use daemon::feed::Feed;
-use daemon::simsource::{self, SimOptions};
-use daemon::station::Station;
 
 /// Channel settings of the default walk: 1 % independent loss, Gilbert–Elliott bursts and a
 /// bit-error rate that corrupts about 1 % of packets (rejected by the radio CRC).
@@ -97,48 +95,28 @@ pub fn run() -> Result<ExitCode> {
 
     println!("\n[2/3] the walk through the radio link into the daemon");
     let mcap = out.join("walk.mcap");
-    let session = SessionInfo::now(
-        concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
-        "sim:walk (default run)",
-    );
     // The daemon also calibrates and tracks live, as `run --calibration --track` does; the
     // poses go into the recording and are checked against the offline track below.
-    let live = daemon::live::LiveOptions {
-        calibration: Some(
-            calib::file::CalibrationFile::parse(&cal_text)
-                .with_context(|| format!("{}", cal.display()))?,
-        ),
+    let calibration = daemon::Calibration::from_text(cal_text, Some(s(&cal)))
+        .with_context(|| format!("{}", cal.display()))?;
+    let sets: Vec<String> = WALK_CHANNEL.iter().map(|s| s.to_string()).collect();
+    let config = DaemonConfig {
+        record: Some(mcap.clone()),
+        collect_samples: true,
+        calibration: Some(calibration),
         track: Some(ekf::track::TrackConfig::default()),
         pose_every: 10,
-        keep_trajectory: true,
+        session_label: Some("sim:walk (default run)".into()),
+        on_notice: Some(super::run::notice_printer(true)),
+        sim_truth: true,
+        sim_progress: Some(progress_bar()),
+        ..DaemonConfig::new(vec![SourceSpec::Sim {
+            scenario: "walk".into(),
+            sets,
+        }])
     };
-    let (feed, rx) = Feed::new(4096, super::run::stop_flag());
-    let station = Station::new(
-        Some(mcap.clone()),
-        RecorderOptions::default(),
-        &session,
-        true,
-        Some((&cal_text, &s(&cal))),
-    )?
-    .with_live(live)?
-    .with_latency_clock(std::sync::Arc::new(feed.clock()));
-    let sets: Vec<String> = WALK_CHANNEL.iter().map(|s| s.to_string()).collect();
-    let sim = simsource::spawn_with(
-        feed.clone(),
-        "walk",
-        &sets,
-        SimOptions {
-            realtime: false,
-            keep_truth: true,
-            progress: true,
-        },
-    )?;
-    let result = sim.result.clone();
-    let outcome = super::run::run_with(feed, rx, vec![sim.thread], station, None, true)?;
-    let simres = result
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .clone();
+    let mut summary = daemon::run(config, super::run::stop_flag())?;
+    let simres = summary.sims.pop().unwrap_or_default();
     if let Some(e) = &simres.error {
         bail!("the device model failed: {e}");
     }
@@ -147,22 +125,20 @@ pub fn run() -> Result<ExitCode> {
     };
 
     // The one device's samples, with the true position at each sample beside them.
-    let Some(&(stream, dev)) = outcome.station.collected.keys().next() else {
+    if summary.collected.is_empty() {
         bail!("no samples arrived");
-    };
-    let (streams, mut station) = (outcome.streams, outcome.station);
-    let live_poses = station.link.poses;
-    let dstats = streams
-        .get(&stream)
-        .and_then(|st| st.pipeline.device(dev))
+    }
+    let collected = summary.collected.remove(0);
+    let live_poses = summary.link.poses;
+    let dstats = summary
+        .stream(collected.stream)
+        .context("stream vanished")?
+        .devices
+        .iter()
+        .find(|d| d.address == collected.address)
         .cloned()
         .unwrap_or_default();
-    let collected = station
-        .collected
-        .remove(&(stream, dev))
-        .context("collected samples vanished")?;
-    let pipe = &streams.get(&stream).context("stream vanished")?.pipeline;
-    let mut rec = collected.builder.finish(pipe);
+    let mut rec = collected.recording;
     add_truth(
         &mut rec,
         &simres.truth,
@@ -187,7 +163,11 @@ pub fn run() -> Result<ExitCode> {
     ])?;
     super::track::run(t.args)?;
     let metrics = trajectory_error(&traj, &walk_csv)?;
-    let live_vs_offline = live_difference(&station, &traj)?;
+    let live_trajectory = summary
+        .live
+        .first()
+        .map(|l| l.tracking.as_ref().map_or(&[][..], |t| &t.trajectory[..]));
+    let live_vs_offline = live_difference(live_trajectory, &traj)?;
 
     println!("\n== summary ==");
     let ch = stats.channel;
@@ -197,7 +177,11 @@ pub fn run() -> Result<ExitCode> {
         ch.sent, ch.lost, ch.corrupted, rx.crc_failures, rx.format_failures, rx.forwarded
     );
     let expected_lost = ch.lost + rx.crc_failures + rx.format_failures;
-    let decoder_dropped = st_decoder_dropped(&streams);
+    let decoder_dropped: u64 = summary
+        .streams
+        .iter()
+        .map(|s| s.decoder.frames_dropped())
+        .sum();
     println!(
         "daemon: {} packets missing by sequence number (expected {} = lost + rejected: {}), {} USB frames dropped by the decoder",
         dstats.packets_lost,
@@ -235,13 +219,10 @@ pub fn run() -> Result<ExitCode> {
     if let Some((n, d)) = live_vs_offline {
         println!(
             "live tracking in the daemon: {live_poses} poses ({n} recorded on /imu/<addr>/pose); largest difference from the offline trajectory at the same samples {d:.1e} m{}",
-            station
-                .latency
-                .quantile_s(0.99)
-                .map_or(String::new(), |p| format!(
-                    ", processing latency p99 {:.3} ms",
-                    p * 1e3
-                ))
+            summary.latency.p99_s.map_or(String::new(), |p| format!(
+                ", processing latency p99 {:.3} ms",
+                p * 1e3
+            ))
         );
     }
     println!("files:");
@@ -257,13 +238,31 @@ pub fn run() -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn st_decoder_dropped(
-    streams: &std::collections::BTreeMap<u32, daemon::engine::StreamState>,
-) -> u64 {
-    streams
-        .values()
-        .map(|s| s.pipeline.stats().decoder.frames_dropped())
-        .sum()
+/// The simulated walk's progress bar (drawn only on a terminal).
+fn progress_bar() -> SimProgressFn {
+    let bar: Mutex<Option<indicatif::ProgressBar>> = Mutex::new(None);
+    Arc::new(move |p: &SimProgress<'_>| {
+        let mut bar = bar.lock().unwrap_or_else(PoisonError::into_inner);
+        if p.finished {
+            if let Some(b) = bar.take() {
+                b.finish_and_clear();
+            }
+            return;
+        }
+        let b = bar.get_or_insert_with(|| {
+            let b = indicatif::ProgressBar::new((p.duration_s * 10.0) as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{prefix} [{bar:40}] {msg} ({elapsed}, eta {eta})",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b.set_prefix(p.label.to_string());
+            b
+        });
+        b.set_position((p.simulated_s * 10.0) as u64);
+        b.set_message(format!("{:.0} s simulated", p.simulated_s));
+    })
 }
 
 /// Adds the true position (`x y z`) of each row's sample to `rec`.
@@ -300,8 +299,8 @@ fn add_truth(
 /// Error of the trajectory file against the reference columns of the walk file.
 /// Poses kept by the live tracker and their largest position difference from the offline
 /// trajectory at the same sample times (m).
-fn live_difference(station: &Station, traj: &Path) -> Result<Option<(usize, f64)>> {
-    let Some(live) = station.live.values().next() else {
+fn live_difference(live: Option<&[ekf::NavState]>, traj: &Path) -> Result<Option<(usize, f64)>> {
+    let Some(trajectory) = live else {
         return Ok(None);
     };
     let tr = Recording::read_csv(traj, &ReadOptions::default())?;
@@ -313,7 +312,7 @@ fn live_difference(station: &Station, traj: &Path) -> Result<Option<(usize, f64)
     );
     let mut worst: f64 = 0.0;
     let mut j = 0;
-    for p in &live.trajectory {
+    for p in trajectory {
         while j + 1 < t.len() && t[j] < p.t - 1e-9 {
             j += 1;
         }
@@ -322,7 +321,7 @@ fn live_difference(station: &Station, traj: &Path) -> Result<Option<(usize, f64)
         }
         worst = worst.max((p.pos - Vector3::new(x[j], y[j], z[j])).norm());
     }
-    Ok(Some((live.trajectory.len(), worst)))
+    Ok(Some((trajectory.len(), worst)))
 }
 
 fn trajectory_error(traj: &Path, walk: &Path) -> Result<Option<ekf::metrics::Metrics>> {

@@ -1,20 +1,17 @@
-//! `basestation run`: the daemon. Reads sources, decodes, records, collects, summarises.
+//! `basestation run`: the daemon. Maps the arguments to a [`daemon::DaemonConfig`], runs the
+//! daemon library and prints its summary.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow};
+use daemon::{
+    Calibration, DaemonConfig, LatencySummary, NoticeFn, NoticeKind, SourceSpec, Summary,
+};
 use recording::Recording;
-use recording::mcap::{RecorderOptions, SessionInfo};
-
-use daemon::engine::{Engine, StreamState};
-use daemon::feed::Feed;
-use daemon::live::LiveOptions;
-use daemon::source::SourceSpec;
-use daemon::station::Station;
-use daemon::{net, replay, serial};
+use recording::mcap::RecorderOptions;
 
 /// Arguments of `basestation run`.
 #[derive(clap::Args, Debug, Clone)]
@@ -71,22 +68,39 @@ pub struct Args {
     /// Record every k-th pose (1 = one per sample; default 10 = 64 Hz at 640 samples/s).
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
     pub pose_every: u32,
+    /// Benchmark only (`TAP=1 benches/daemon_load.sh`, docs/daemon.md): attach ACTIVE live-tap
+    /// subscribers that read every update and STALLED ones that never read.
+    #[arg(long, hide = true, value_name = "ACTIVE,STALLED")]
+    pub bench_tap: Option<BenchTap>,
 }
 
-/// What a finished run produced.
-pub struct RunOutcome {
-    /// Streams with their pipelines (counters).
-    pub streams: std::collections::BTreeMap<u32, StreamState>,
-    /// The station sink (recording path, collected samples, link counters).
-    pub station: Station,
-    /// Bytes live sources had to drop because processing fell behind.
-    pub dropped_bytes: u64,
-    /// Notices of the run.
-    pub notices: Vec<String>,
-    /// Whether they were printed as they came (not with `--quiet`).
-    pub notices_printed: bool,
-    /// Inputs the processing thread was slow to handle (steady state).
-    pub slow_inputs: daemon::engine::SlowInputs,
+/// Tap subscribers a benchmark attaches: `--bench-tap ACTIVE,STALLED`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BenchTap {
+    /// Subscribers that read every update as it comes.
+    pub active: usize,
+    /// Subscribers that never read (their queues stay full).
+    pub stalled: usize,
+}
+
+impl std::str::FromStr for BenchTap {
+    type Err = anyhow::Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        let (a, b) = s
+            .split_once(',')
+            .ok_or_else(|| anyhow!("{s:?}: expected ACTIVE,STALLED (two counts)"))?;
+        Ok(Self {
+            active: a
+                .trim()
+                .parse()
+                .with_context(|| format!("{a:?} in {s:?}"))?,
+            stalled: b
+                .trim()
+                .parse()
+                .with_context(|| format!("{b:?} in {s:?}"))?,
+        })
+    }
 }
 
 /// Installs Ctrl-C / SIGTERM handling once; the flag asks every reader to stop.
@@ -105,166 +119,63 @@ pub fn stop_flag() -> Arc<AtomicBool> {
     .clone()
 }
 
-/// Starts the reader threads of `sources`.
-pub fn spawn_sources(
-    feed: &Feed,
-    sources: &[SourceSpec],
-    realtime: bool,
-) -> Result<Vec<std::thread::JoinHandle<()>>> {
-    let mut handles = Vec::new();
-    for spec in sources {
-        let f = feed.clone();
-        let h = match spec.clone() {
-            SourceSpec::Serial { path, baud } => {
-                std::thread::spawn(move || serial::run(f, path, baud))
-            }
-            SourceSpec::TcpConnect(addr) => std::thread::spawn(move || net::connect(f, addr)),
-            SourceSpec::TcpListen(addr) => std::thread::spawn(move || net::listen(f, addr)),
-            SourceSpec::Udp(addr) => std::thread::spawn(move || net::udp(f, addr)),
-            SourceSpec::File(path) => {
-                if !path.exists() {
-                    bail!("source file:{}: no such file", path.display());
-                }
-                std::thread::spawn(move || replay::run(f, &path))
-            }
-            SourceSpec::Sim { scenario, sets } => {
-                let opts = daemon::simsource::SimOptions {
-                    realtime,
-                    ..Default::default()
-                };
-                daemon::simsource::spawn_with(f, &scenario, &sets, opts)?.thread
-            }
-        };
-        handles.push(h);
-    }
-    Ok(handles)
-}
-
-/// Runs the daemon with `station` as its sink until the sources end, the duration passes or
-/// the user stops it.
-pub fn run_sources(args: &Args, mut station: Station) -> Result<RunOutcome> {
-    let (duration, quiet) = (args.duration, args.quiet);
-    let (feed, rx) = Feed::new(4096, stop_flag());
-    // Replayed files carry their original receive times: a latency against today's clock
-    // would be meaningless.
-    if !args
-        .sources
-        .iter()
-        .any(|s| matches!(s, SourceSpec::File(_)))
-    {
-        station = station.with_latency_clock(Arc::new(feed.clock()));
-    }
-    // A device on the air cannot be paused: if the recording falls behind, what it cannot take
-    // is dropped and counted rather than stalling decoding and tracking. Replays and fast
-    // simulations wait instead, so their recordings are complete.
-    let live = args.sources.iter().any(|s| match s {
-        SourceSpec::File(_) => false,
-        SourceSpec::Sim { .. } => args.realtime,
-        _ => true,
-    });
-    if live {
-        station = station.dropping_when_behind();
-    }
-    let handles = spawn_sources(&feed, &args.sources, args.realtime)?;
-    run_with(feed, rx, handles, station, duration, quiet)
-}
-
-/// The live-processing options of `args`, with the calibration text (for the recording's
-/// metadata).
-pub fn live_options(args: &Args) -> Result<(LiveOptions, Option<String>)> {
-    let (calibration, text) = match &args.calibration {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("reading calibration {}", p.display()))?;
-            let cal = calib::file::CalibrationFile::parse(&text)
-                .with_context(|| format!("calibration {}", p.display()))?;
-            (Some(cal), Some(text))
+/// Prints notices on stderr as they come: all of them, or with `quiet` only a recording that
+/// stopped early.
+pub fn notice_printer(quiet: bool) -> NoticeFn {
+    Arc::new(move |n| {
+        if !quiet || n.kind == NoticeKind::RecordingStopped {
+            eprintln!("basestation: {}", n.text);
         }
-        None => (None, None),
-    };
+    })
+}
+
+/// The daemon's configuration for `args`.
+pub fn config(args: &Args) -> Result<DaemonConfig> {
+    let calibration = args
+        .calibration
+        .as_deref()
+        .map(Calibration::load)
+        .transpose()?;
     let track = args
         .track
         .then(|| crate::cli::track::config_for(args.track_filter, args.track_detector))
         .transpose()?;
-    Ok((
-        LiveOptions {
-            calibration,
-            track,
-            pose_every: args.pose_every,
-            keep_trajectory: args.csv_dir.is_some(),
+    Ok(DaemonConfig {
+        record: args.record.clone(),
+        recorder: RecorderOptions {
+            compression_level: args.zstd_level,
+            chunk_size: args.chunk_kib * 1024,
+            ..RecorderOptions::default()
         },
-        text,
-    ))
-}
-
-/// Runs the processing loop over readers already started on `feed`.
-pub fn run_with(
-    feed: Feed,
-    rx: crossbeam_channel::Receiver<daemon::feed::Input>,
-    handles: Vec<std::thread::JoinHandle<()>>,
-    station: Station,
-    duration: Option<f64>,
-    quiet: bool,
-) -> Result<RunOutcome> {
-    let stop = stop_flag();
-    let clock = feed.clock();
-    let dropped = feed.dropped_bytes.clone();
-    drop(feed);
-    let mut engine = Engine::new(station);
-    engine.print_notices = !quiet;
-    let stop2 = stop.clone();
-    let clock2 = clock.clone();
-    engine.run(&rx, clock, move || {
-        if duration.is_some_and(|d| clock2() >= d) {
-            stop2.store(true, Ordering::SeqCst);
-        }
-        !stop2.load(Ordering::SeqCst)
-    });
-    stop.store(true, Ordering::SeqCst);
-    // Readers see the stop flag within their read timeouts. A replaying reader may be blocked
-    // on a full queue, so keep draining (and processing: it was received) until all have ended.
-    while handles.iter().any(|h| !h.is_finished()) {
-        if let Ok(input) = rx.recv_timeout(std::time::Duration::from_millis(20)) {
-            engine.handle(input);
-        }
-    }
-    for h in handles {
-        let _ = h.join();
-    }
-    while let Ok(input) = rx.try_recv() {
-        engine.handle(input);
-    }
-    let slow_inputs = engine.slow;
-    let (streams, station, notices) = engine.finish();
-    Ok(RunOutcome {
-        slow_inputs,
-        streams,
-        station,
-        dropped_bytes: dropped.load(Ordering::Relaxed),
-        notices,
-        notices_printed: !quiet,
+        collect_samples: args.csv_dir.is_some(),
+        duration_s: args.duration,
+        realtime: args.realtime,
+        calibration,
+        track,
+        pose_every: args.pose_every,
+        on_notice: Some(notice_printer(args.quiet)),
+        ..DaemonConfig::new(args.sources.clone())
     })
 }
 
 /// One latency line of the summary (nothing when no pose was timed).
-fn print_latency(what: &str, l: &daemon::live::Latency) {
-    if let (Some(p50), Some(p99), Some(max)) = (l.quantile_s(0.5), l.quantile_s(0.99), l.max_s()) {
+fn print_latency(what: &str, l: &LatencySummary) {
+    if let (Some(p50), Some(p99), Some(max)) = (l.p50_s, l.p99_s, l.max_s) {
         println!(
             "  {what}: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {} poses",
             p50 * 1e3,
             p99 * 1e3,
             max * 1e3,
-            l.count()
+            l.count
         );
     }
 }
 
-/// Prints the link part of the summary.
-pub fn print_link_summary(out: &RunOutcome) {
+/// Prints the link part of the summary; `notices_printed`: they were shown as they came.
+pub fn print_link_summary(s: &Summary, notices_printed: bool) {
     println!("streams:");
-    for st in out.streams.values() {
-        let p = &st.pipeline;
-        let d = &p.stats().decoder;
+    for st in &s.streams {
+        let d = &st.decoder;
         println!(
             "  {}: {} bytes, {} frames ok, {} frames dropped by the decoder",
             st.label,
@@ -272,7 +183,7 @@ pub fn print_link_summary(out: &RunOutcome) {
             d.frames_ok,
             d.frames_dropped()
         );
-        if let Some(r) = p.stats().receiver {
+        if let Some(r) = st.receiver_status {
             println!(
                 "    receiver: {} packets forwarded, {} rejected for a bad radio CRC, {} bad format, {} FIFO overflows",
                 r.packets_forwarded,
@@ -281,7 +192,7 @@ pub fn print_link_summary(out: &RunOutcome) {
                 r.rx_fifo_overflows
             );
         }
-        for dev in p.devices() {
+        for dev in &st.devices {
             let dur = dev
                 .first_index
                 .zip(dev.last_index)
@@ -300,36 +211,36 @@ pub fn print_link_summary(out: &RunOutcome) {
             );
         }
     }
-    if !out.notices.is_empty() {
-        if out.notices_printed {
+    if !s.notices.is_empty() {
+        if notices_printed {
             println!(
                 "  {} notices during the run (shown above as they came)",
-                out.notices.len()
+                s.notices.len()
             );
         } else {
-            println!("  {} notices during the run:", out.notices.len());
-            for n in &out.notices {
+            println!("  {} notices during the run:", s.notices.len());
+            for n in &s.notices {
                 println!("    {n}");
             }
         }
     }
-    if out.dropped_bytes > 0 {
+    if s.dropped_bytes > 0 {
         println!(
             "  WARNING: {} bytes dropped inside the daemon (processing fell behind)",
-            out.dropped_bytes
+            s.dropped_bytes
         );
     }
 }
 
 /// Prints what the live calibration and trackers did.
-pub fn print_live_summary(st: &Station) {
-    if st.live.is_empty() {
+pub fn print_live_summary(s: &Summary) {
+    if s.live.is_empty() {
         return;
     }
     println!("live processing:");
-    for ((stream, dev), live) in &st.live {
+    for live in &s.live {
         let mut line = String::new();
-        if let Some(c) = &live.corrector {
+        if let Some(c) = &live.calibration {
             line += "calibrated";
             if c.samples_without_temperature > 0 {
                 line += &format!(
@@ -344,84 +255,140 @@ pub fn print_live_summary(st: &Station) {
                 );
             }
         }
-        if let Some(t) = &live.tracker {
-            let path = live.path_xy_m;
-            let end = live.last_pose.map(|p| p.pos);
+        if let Some(t) = &live.tracking {
+            let end = t.last_pose.map(|p| p.pos);
             if !line.is_empty() {
                 line += "; ";
             }
             line += &format!(
                 "tracked {} poses (pose delay {:.2} s from the detector's look-ahead), path {:.1} m{}",
-                live.poses,
-                t.latency_s(),
-                path,
+                t.poses,
+                t.pose_delay_s,
+                t.path_xy_m,
                 end.map_or(String::new(), |p| format!(
                     ", end at ({:.2}, {:.2}, {:.2}) m",
                     p.x, p.y, p.z
                 )),
             );
-            if live.tracker_rejected > 0 {
+            if t.rejected > 0 {
                 line += &format!(
                     "; {} samples refused by the tracker (last: {})",
-                    live.tracker_rejected,
-                    live.last_rejection.as_deref().unwrap_or("?")
+                    t.rejected,
+                    t.last_rejection.as_deref().unwrap_or("?")
                 );
             }
         }
-        println!("  stream {} device {dev}: {line}", st.receiver_of(*stream));
+        println!("  stream {} device {}: {line}", live.receiver, live.address);
     }
-    print_latency("processing latency, frame arrival → pose", &st.latency);
+    print_latency("processing latency, frame arrival → pose", &s.latency);
     print_latency(
-        &format!(
-            "after the first {:.0} s",
-            daemon::station::STEADY_AFTER_S
-        ),
-        &st.latency_steady,
+        &format!("after the first {:.0} s", s.steady_after_s),
+        &s.latency_steady,
     );
-    for n in &st.notices {
+    for n in &s.live_notes {
         println!("  note: {n}");
     }
 }
 
+/// Prints the recording part of the summary.
+fn print_recording_summary(s: &Summary) {
+    let Some(r) = &s.recording else {
+        return;
+    };
+    match &r.failure {
+        Some(e) => println!("recording: {} STOPPED EARLY: {e}", r.path.display()),
+        None => println!("recording: {} ({} messages)", r.path.display(), r.messages),
+    }
+    if r.unindexed_chunks > 0 {
+        println!(
+            "  note: the last {} chunks have no message indexes (the summary's chunk index reached its memory limit); readers scan them instead",
+            r.unindexed_chunks
+        );
+    }
+    if r.peak_backlog > 0 {
+        println!(
+            "  recording backlog: peak {} messages ({:.0} % of the queue's room)",
+            r.peak_backlog,
+            r.peak_backlog as f64 * 100.0 / r.queue_room as f64
+        );
+    }
+    if r.dropped > 0 {
+        println!(
+            "  WARNING: {} messages not recorded: the recording thread fell behind (the live pipeline kept them)",
+            r.dropped
+        );
+    }
+}
+
+/// Writes each device's samples and live trajectory into `dir`.
+fn write_csv_dir(dir: &std::path::Path, s: &Summary) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for c in &s.collected {
+        let path = dir.join(format!("stream{}-device{}.csv", c.receiver, c.address));
+        c.recording.write_csv(&path)?;
+        println!("wrote {}", path.display());
+    }
+    for live in &s.live {
+        let Some(t) = live.tracking.as_ref().filter(|t| !t.trajectory.is_empty()) else {
+            continue;
+        };
+        let path = dir.join(format!(
+            "stream{}-device{}-trajectory.csv",
+            live.receiver, live.address
+        ));
+        let mut meta = Recording::new();
+        meta.set_meta(
+            "frame",
+            "navigation, right-handed, z up, origin at the start",
+        );
+        meta.set_meta("live", "true (causal tracker of `basestation run --track`)");
+        meta.set_meta("pose_every", s.pose_every.to_string());
+        meta.set_meta(
+            "rate_hz",
+            format!("{:.3}", t.rate_hz / f64::from(s.pose_every)),
+        );
+        crate::cli::track::write_states(meta, &t.trajectory, &path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// Subscribers of `--bench-tap`: the active ones read on their own threads until the run ends.
+fn bench_subscribers(
+    config: &DaemonConfig,
+    b: BenchTap,
+) -> (
+    Vec<std::thread::JoinHandle<(u64, u64)>>,
+    Vec<daemon::Subscription>,
+) {
+    let active = (0..b.active)
+        .map(|_| {
+            let sub = config.tap.subscribe();
+            std::thread::spawn(move || {
+                let samples = sub.iter().map(|u| u.samples.len() as u64).sum();
+                (samples, sub.lost())
+            })
+        })
+        .collect();
+    let stalled = (0..b.stalled).map(|_| config.tap.subscribe()).collect();
+    (active, stalled)
+}
+
 /// `basestation run`.
 pub fn run(args: Args) -> Result<ExitCode> {
-    let label = args
-        .sources
-        .iter()
-        .map(ToString::to_string)
-        .collect::<Vec<_>>()
-        .join(" ");
-    let session = SessionInfo::now(
-        concat!("microimu-basestation ", env!("CARGO_PKG_VERSION")),
-        label,
-    );
-    let (live, cal_text) = live_options(&args)?;
-    let cal_meta = cal_text
-        .as_deref()
-        .zip(args.calibration.as_ref().and_then(|p| p.to_str()));
-    let station = Station::new(
-        args.record.clone(),
-        RecorderOptions {
-            compression_level: args.zstd_level,
-            chunk_size: args.chunk_kib * 1024,
-            ..RecorderOptions::default()
-        },
-        &session,
-        args.csv_dir.is_some(),
-        cal_meta,
-    )?
-    .with_live(live)?;
-    let mut out = run_sources(&args, station)?;
-    print_link_summary(&out);
-    print_live_summary(&out.station);
-    let slow = out.slow_inputs;
-    if out.station.latency.count() > 0 {
+    let config = config(&args)?;
+    let bench = args.bench_tap.map(|b| bench_subscribers(&config, b));
+    let summary = daemon::run(config, stop_flag())?;
+    print_link_summary(&summary, !args.quiet);
+    print_live_summary(&summary);
+    let slow = summary.slow_inputs;
+    if summary.latency.count > 0 {
         // With the latency: a high p99 without slow inputs was time spent waiting for the core
         // or in the input queue, not in decoding, calibration or tracking.
         println!(
             "  inputs taking over {:.0} ms to process after the first {:.0} s: {}{}",
-            daemon::engine::SLOW_INPUT_S * 1e3,
-            daemon::station::STEADY_AFTER_S,
+            daemon::SLOW_INPUT_S * 1e3,
+            summary.steady_after_s,
             slow.count,
             if slow.count > 0 {
                 format!(
@@ -435,69 +402,71 @@ pub fn run(args: Args) -> Result<ExitCode> {
         );
     }
     if let Some(dir) = &args.csv_dir {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        for ((stream, dev), c) in std::mem::take(&mut out.station.collected) {
-            let p = out.streams.get(&stream).map(|s| &s.pipeline);
-            if let Some(p) = p {
-                let path = dir.join(format!(
-                    "stream{}-device{dev}.csv",
-                    out.station.receiver_of(stream)
-                ));
-                c.builder.finish(p).write_csv(&path)?;
-                println!("wrote {}", path.display());
-            }
-        }
-        for ((stream, dev), live) in &out.station.live {
-            if live.trajectory.is_empty() {
-                continue;
-            }
-            let path = dir.join(format!(
-                "stream{}-device{dev}-trajectory.csv",
-                out.station.receiver_of(*stream)
-            ));
-            let mut meta = Recording::new();
-            meta.set_meta(
-                "frame",
-                "navigation, right-handed, z up, origin at the start",
-            );
-            meta.set_meta("live", "true (causal tracker of `basestation run --track`)");
-            meta.set_meta("pose_every", args.pose_every.to_string());
-            meta.set_meta(
-                "rate_hz",
-                format!("{:.3}", live.rate_hz / f64::from(args.pose_every)),
-            );
-            crate::cli::track::write_states(meta, &live.trajectory, &path)?;
-            println!("wrote {}", path.display());
-        }
+        write_csv_dir(dir, &summary)?;
     }
-    if let Some(p) = &out.station.record_path {
-        match out.station.recording_failed() {
-            Some(e) => println!("recording: {} STOPPED EARLY: {e}", p.display()),
-            None => println!(
-                "recording: {} ({} messages)",
-                p.display(),
-                out.station.recorded_messages
-            ),
+    print_recording_summary(&summary);
+    if let Some((active, stalled)) = bench {
+        let t = summary.tap;
+        println!(
+            "bench-tap: {} updates, {} samples and {} poses published, {} samples cut",
+            t.updates, t.samples, t.poses, t.samples_cut
+        );
+        for (i, h) in active.into_iter().enumerate() {
+            let (samples, lost) = h.join().unwrap_or_default();
+            println!("  active subscriber {i}: {samples} samples received, {lost} updates lost");
         }
-        if out.station.unindexed_chunks > 0 {
+        for (i, s) in stalled.iter().enumerate() {
             println!(
-                "  note: the last {} chunks have no message indexes (the summary's chunk index reached its memory limit); readers scan them instead",
-                out.station.unindexed_chunks
-            );
-        }
-        let peak = out.station.recording_peak_backlog();
-        if peak > 0 {
-            println!(
-                "  recording backlog: peak {peak} messages ({:.0} % of the queue's room)",
-                peak as f64 * 100.0 / daemon::writer::QUEUE_ROOM_OPS as f64
-            );
-        }
-        let dropped = out.station.recording_dropped();
-        if dropped > 0 {
-            println!(
-                "  WARNING: {dropped} messages not recorded: the recording thread fell behind (the live pipeline kept them)"
+                "  stalled subscriber {i}: {} updates queued, {} lost",
+                s.queued(),
+                s.lost()
             );
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use calib::file::{CalibrationFile, TriadSection};
+    use nalgebra::{Matrix3, Vector3};
+
+    /// The live correction is `apply`'s arithmetic, bit for bit (the daemon library cannot
+    /// see `apply`, so the face that has both checks it).
+    #[test]
+    fn live_correction_is_apply_bit_for_bit() {
+        let t = calib::triad::Triad {
+            s: Matrix3::new(1.02, 0.01, -0.003, 0.0, 0.98, 0.004, 0.0, 0.0, 1.01),
+            b: Vector3::new(0.1, -0.2, 0.05),
+        };
+        let section = TriadSection {
+            model: String::new(),
+            method: String::new(),
+            unit: String::new(),
+            s: calib::file::rows(&t.s),
+            b: t.b.into(),
+            s_std: [[0.0; 3]; 3],
+            b_std: [0.0; 3],
+            axis_scale: [1.0; 3],
+            nonorthogonality_rad: [0.0; 3],
+            field_ut: None,
+            fixed: Vec::new(),
+            observability: Default::default(),
+            residuals: Default::default(),
+            table3: Default::default(),
+            provenance: Default::default(),
+        };
+        let cal = CalibrationFile {
+            accel: Some(section.clone()),
+            gyro: Some(section.clone()),
+            ..Default::default()
+        };
+        let mut c = daemon::Corrector::new(&cal).unwrap();
+        let raw: [f64; 3] = t.measure(&Vector3::new(0.3, -9.7, 1.2)).into();
+        let (a, g) = c.imu(raw, raw);
+        let mut offline = vec![raw];
+        crate::cli::apply::correct(&section, &mut offline).unwrap();
+        assert_eq!(a, offline[0]);
+        assert_eq!(g, offline[0]);
+    }
 }
