@@ -8,7 +8,8 @@
 #   benches/daemon_instructions.sh [BIN ...]     (default: this checkout's release build)
 #
 # Environment: N, SECONDS_PER_RUN, INPUT=rec.mcap to replay an existing recording (the same input
-# for several builds: give them all on one command line and they share it).
+# for several builds: give them all on one command line and they share it), CHUNK_KIB=K to record
+# the replay's output in chunks of K KiB (`run --chunk-kib`; default: the recorder's default).
 #
 # Reported per sample, by part (inclusive counts of these functions):
 #   total        the whole process, the replay's reading of its input included
@@ -31,6 +32,8 @@ CAL=crates/basestation/tests/data/model_calibration.toml
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 INPUT=${INPUT:-}
+CHUNK_ARGS=()
+[ -n "${CHUNK_KIB:-}" ] && CHUNK_ARGS=(--chunk-kib "$CHUNK_KIB")
 if [ -z "$INPUT" ]; then
   INPUT=$WORK/load.mcap
   PORT=$((7800 + RANDOM % 100))
@@ -45,7 +48,7 @@ echo "input: $INPUT ($(stat -c %s "$INPUT") bytes)"
 printf '%-40s %8s %11s %9s %10s %7s %7s %7s\n' build total processing tracker recording zstd finish input
 for B in "${BINS[@]}"; do
   valgrind --tool=callgrind --callgrind-out-file="$WORK/cg.out" "$B" run --quiet \
-    --source "file:$INPUT" --calibration "$CAL" --track --record "$WORK/out.mcap" \
+    --source "file:$INPUT" --calibration "$CAL" --track --record "$WORK/out.mcap" "${CHUNK_ARGS[@]}" \
     > "$WORK/summary.txt" 2> "$WORK/valgrind.txt"
   callgrind_annotate --inclusive=yes "$WORK/cg.out" > "$WORK/inclusive.txt" 2> /dev/null
   python3 - "$B" "$WORK/inclusive.txt" "$WORK/summary.txt" <<'EOF'
