@@ -6,7 +6,7 @@ Subcommands:
                                and OUT_PREFIX.csv (t,gx,gy,gz; # rate_hz=RATE), white rate noise
                                N = 1.2e-4 rad/s/sqrt(Hz) + rate random walk K = 1e-6 rad/s/sqrt(s)
                                plus a 0.01 rad/s bias (the known-answer series of
-                               shared/reference/allan-peers.md section 3)
+                               ../shared/reference/allan-peers.md section 3)
   oadev FILE.f64 RATE REPEATS  allantools.oadev(taus='octave', data_type='freq'); prints JSON
                                with the best wall time of the call
   e2e FILE.csv RATE            pandas.read_csv + allantools oadev octave for gx, gy, gz

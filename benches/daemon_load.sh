@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Daemon load benchmark (issue 7): N simulated devices at 640 samples/s over loopback TCP into one
+# Daemon load benchmark: N simulated devices at 640 samples/s over loopback TCP into one
 # `basestation run` process doing decode, live calibration, live ZUPT tracking and MCAP recording.
 #
 #   benches/daemon_load.sh [N ...]        (default: 50 100 200 400 600 800 1000)

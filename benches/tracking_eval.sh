@@ -8,13 +8,14 @@
 #       device, `basestation calibrate accel|gyro|mag`, as the default run does), uncalibrated,
 #       and with a perfect sensor model (every systematic error set to zero), for both filters.
 #
-# Data: /work/shared/data/zupt/ (PyShoe VICON trials, MIT via mtahakoroglu/gait-driven-inertial-
-# navigation-dataset; x-io Gait-Tracking walks, MIT). Override with DATA=... XIO=...
+# Data: ../shared/data/zupt/ beside the repository (PyShoe VICON trials, MIT via
+# mtahakoroglu/gait-driven-inertial-navigation-dataset; x-io Gait-Tracking walks, MIT).
+# Override with DATA=... XIO=... (relative paths are taken from the repository root).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ "${1:-}" != "sim" ]]; then
-    DATA=${DATA:-/work/shared/data/zupt/pyshoe-vicon}
-    XIO=${XIO:-/work/shared/data/zupt/xio-gait}
+    DATA=${DATA:-../shared/data/zupt/pyshoe-vicon}
+    XIO=${XIO:-../shared/data/zupt/xio-gait}
     exec cargo run --release -q -p ekf --example pyshoe_eval -- --data "$DATA" --xio "$XIO" "$@"
 fi
 
