@@ -6,7 +6,7 @@
 //! sample, to well below the walk's own errors. (With the
 //! calibrated default run the two differed by 0.15 mm at most over 61.5 m. On uncalibrated
 //! data, whose velocity error reaches m/s before each ZUPT, they differ by decimetres, within a
-//! trajectory that is off by metres either way: BENCHMARKS.md.)
+//! trajectory that is off by metres either way: docs/tracking.md.)
 
 use ekf::ImuSample;
 use ekf::eskf::EskfConfig;

@@ -199,13 +199,15 @@ fn magnetometer_at_least_as_good_as_magneto() {
 }
 
 /// Full-rate (100 Hz) comparison on the original file, which is too big for the repository.
-/// Run with `MICROIMU_CALIB_DATA=/path/to/shared/data/calib cargo test -p calib --test real_data
+/// Run with `MICROIMU_CALIB_DATA=DIR cargo test -p calib --test real_data
 /// -- --ignored --nocapture`; the figures go into docs/calibration.md.
 #[test]
 #[ignore = "needs the full-rate xsens_imu_tk.csv from the project's reference data"]
 fn xsens_full_rate_against_imu_tk() {
-    let dir =
-        std::env::var("MICROIMU_CALIB_DATA").unwrap_or_else(|_| "/work/shared/data/calib".into());
+    // Default: the reference data beside the repository (`../shared/data/calib`).
+    let dir = std::env::var("MICROIMU_CALIB_DATA").unwrap_or_else(|_| {
+        format!("{}/../../../shared/data/calib", env!("CARGO_MANIFEST_DIR"))
+    });
     let (h, c) = read_csv(&format!("{dir}/xsens_imu_tk.csv"));
     let t = col(&h, &c, "t").to_vec();
     let acc = triples(&h, &c, ["ax", "ay", "az"]);

@@ -1,7 +1,7 @@
 //! Runs the tracker with ONE fixed configuration over the 14 PyShoe VICON trials and the two
 //! x-io closed-loop walks and prints per-trial ARMSE-2D beside the peers' results.
 //!
-//! Data: `/work/shared/data/zupt/` (see its README: PyShoe VICON trials from
+//! Data: `../shared/data/zupt/` relative to the repository, or `--data`/`--xio` (see its README: PyShoe VICON trials from
 //! mtahakoroglu/gait-driven-inertial-navigation-dataset, MIT; x-io Gait-Tracking walks, MIT).
 //! Not part of the test suite (the data are not in the repository).
 //!
@@ -23,7 +23,7 @@ use ekf::{ImuSample, eskf::EskfConfig, paper::PaperConfig};
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
 
-/// Peers' ARMSE-2D per trial (m), from /work/shared/data/zupt/README.md: pyshoe SHOE oracle,
+/// Peers' ARMSE-2D per trial (m), from ../shared/data/zupt/README.md: pyshoe SHOE oracle,
 /// pyshoe SHOE fixed G = 8.5e7, pyshoe LSTM, gaitmap RTS-Kalman 60 °/s.
 const PEERS: [(&str, [f64; 4]); 14] = [
     ("2017-11-22-11-22-03", [0.030, 0.080, 0.044, 0.048]),
@@ -126,8 +126,10 @@ struct Opts {
 }
 
 fn parse() -> Result<Opts, Box<dyn std::error::Error>> {
-    let mut data = PathBuf::from("/work/shared/data/zupt/pyshoe-vicon");
-    let mut xio = PathBuf::from("/work/shared/data/zupt/xio-gait");
+    // Relative to the repository (the example runs from there via `cargo run`).
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/zupt");
+    let mut data = shared.join("pyshoe-vicon");
+    let mut xio = shared.join("xio-gait");
     let mut filter = "eskf".to_string();
     let mut detector = "adaptive".to_string();
     let mut threshold: Option<f64> = None;

@@ -45,7 +45,7 @@ pub mod itg3200 {
     /// PWR_MGM H_RESET.
     pub const H_RESET: u8 = 0x80;
     /// PWR_MGM CLK_SEL = 1: PLL with the X gyro reference (more stable than the internal
-    /// oscillator; the "internal clock source" of the issue is the gyro's own PLL).
+    /// oscillator; an "internal clock source" for this gyro means its own PLL).
     pub const CLK_PLL_X: u8 = 0x01;
     /// DLPF_FS: FS_SEL = 3 (±2000 °/s), DLPF_CFG = 1 (188 Hz, 1 kHz internal sampling).
     pub const FS_2000_DLPF_188: u8 = 0x19;

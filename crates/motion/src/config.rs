@@ -28,7 +28,7 @@ pub enum ScenarioConfig {
 }
 
 impl ScenarioConfig {
-    /// Names of all scenarios, in the order of the issue.
+    /// Names of all scenarios, in the order `basestation simulate --list` prints them.
     pub const NAMES: [&'static str; 6] = [
         "static",
         "cube",

@@ -26,7 +26,7 @@ pub struct RecorderOptions {
     /// record per channel in it and an entry per channel in the summary's chunk index, and at
     /// 1 MiB (three messages per channel) those indexes were larger than the compressed data.
     /// Against 1 MiB: the recording thread −12 % instructions per sample, the file −19 %
-    /// (BENCHMARKS.md, session 8). One device fills 8 MiB in about 35 s, so its chunks are closed
+    /// (BENCHMARKS.md, history). One device fills 8 MiB in about 35 s, so its chunks are closed
     /// by the flush instead, as before.
     pub chunk_size: u64,
     /// Largest size of the summary's chunk index, bytes, which is kept in memory until the
