@@ -13,13 +13,13 @@ import subprocess
 from collections import Counter
 from pathlib import Path
 
+# Plain imports: a reader that cannot be imported is a failed check, never a skipped one.
+import mcap.exceptions as mcap_exceptions
+import mcap.reader as mcap_reader
+import mcap.records as mcap_records
+import mcap.stream_reader as mcap_stream
+import mcap_ros2.decoder as ros2_decoder
 import pytest
-
-mcap_reader = pytest.importorskip("mcap.reader")
-mcap_stream = pytest.importorskip("mcap.stream_reader")
-ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
-mcap_records = pytest.importorskip("mcap.records")
-mcap_exceptions = pytest.importorskip("mcap.exceptions")
 
 ROOT = Path(__file__).resolve().parents[2]
 T0 = 1_700_000_000_000_000_000
