@@ -205,9 +205,8 @@ fn magnetometer_at_least_as_good_as_magneto() {
 #[ignore = "needs the full-rate xsens_imu_tk.csv from the project's reference data"]
 fn xsens_full_rate_against_imu_tk() {
     // Default: the reference data beside the repository (`../shared/data/calib`).
-    let dir = std::env::var("MICROIMU_CALIB_DATA").unwrap_or_else(|_| {
-        format!("{}/../../../shared/data/calib", env!("CARGO_MANIFEST_DIR"))
-    });
+    let dir = std::env::var("MICROIMU_CALIB_DATA")
+        .unwrap_or_else(|_| format!("{}/../../../shared/data/calib", env!("CARGO_MANIFEST_DIR")));
     let (h, c) = read_csv(&format!("{dir}/xsens_imu_tk.csv"));
     let t = col(&h, &c, "t").to_vec();
     let acc = triples(&h, &c, ["ax", "ay", "az"]);

@@ -12,6 +12,7 @@
 
 mod error;
 pub mod mcap;
+pub mod output;
 mod read;
 mod recording;
 mod stream;

@@ -1,10 +1,9 @@
 //! CSV writing: shortest round-trip decimal for floats, integers without a fraction.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::Path;
 
-use crate::error::{Error, ErrorKind};
+use crate::error::Error;
 
 pub(crate) fn write_csv(
     path: &Path,
@@ -13,15 +12,8 @@ pub(crate) fn write_csv(
     data: &[Vec<f64>],
     rows: usize,
 ) -> Result<(), Error> {
-    let io = |e: std::io::Error| Error::new(ErrorKind::Io(e.to_string())).at(path);
-    let file = File::create(path).map_err(io)?;
-    let mut w = BufWriter::with_capacity(1 << 16, file);
-    write_rows(&mut w, meta, names, data, rows).map_err(io)?;
-    w.flush().map_err(io)?;
-    w.into_inner()
-        .map_err(|e| io(e.into_error()))?
-        .sync_all()
-        .map_err(io)
+    // Replaced whole or not at all: a failed write never leaves a truncated recording.
+    crate::output::write_with(path, |w| write_rows(w, meta, names, data, rows))
 }
 
 pub(crate) fn write_rows(
