@@ -20,7 +20,7 @@ mod units;
 mod write;
 
 pub use error::{Error, ErrorKind};
-pub use read::ReadOptions;
+pub use read::{HEADERLESS_SINGLE, ReadOptions};
 pub use recording::Recording;
 pub use stream::CsvStream;
 pub use units::{AccelUnit, GyroUnit, MagUnit, Units};

@@ -19,6 +19,9 @@ pub struct ReadOptions {
     pub units: Units,
 }
 
+/// Name of the one column of a file without a header row.
+pub const HEADERLESS_SINGLE: &str = "value";
+
 /// Opens a file and reads metadata and header; then hands out rows with their line numbers.
 pub(crate) struct RowReader {
     pub path: PathBuf,
@@ -93,7 +96,21 @@ impl RowReader {
             }
             break text.to_string();
         };
-        let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+        // A first line of numbers is data, not a header: reference data sets (NBS14, Stable32
+        // files) are published as one value per line. Such columns are named `value` (one
+        // column) or `c1`, `c2`, … (docs/FORMATS.md).
+        let cells: Vec<&str> = header.split(',').map(str::trim).collect();
+        let headerless = cells
+            .iter()
+            .all(|c| !c.is_empty() && c.parse::<f64>().is_ok_and(f64::is_finite));
+        let names: Vec<String> = if headerless {
+            match cells.len() {
+                1 => vec![HEADERLESS_SINGLE.to_string()],
+                n => (1..=n).map(|i| format!("c{i}")).collect(),
+            }
+        } else {
+            cells.iter().map(|s| s.to_string()).collect()
+        };
         if names.len() > MAX_COLUMNS {
             return Err(Error::new(ErrorKind::TooManyColumns(names.len()))
                 .at(path)
@@ -126,7 +143,13 @@ impl RowReader {
             // (an allocation per row, ~30 % of the read time on large files).
             .trim(csv::Trim::None)
             .buffer_capacity(1 << 16)
-            .from_reader(Box::new(r) as Box<dyn Read + Send>);
+            .from_reader(if headerless {
+                // The first line goes back in front of the data.
+                Box::new(std::io::Cursor::new(format!("{header}\n")).chain(r))
+                    as Box<dyn Read + Send>
+            } else {
+                Box::new(r) as Box<dyn Read + Send>
+            });
         Ok(Self {
             path: path.to_path_buf(),
             meta,
@@ -134,7 +157,7 @@ impl RowReader {
             factors,
             t_index,
             last_t: f64::NEG_INFINITY,
-            line_offset: line_no,
+            line_offset: if headerless { line_no - 1 } else { line_no },
             csv,
             record: csv::ByteRecord::new(),
         })

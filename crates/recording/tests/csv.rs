@@ -262,3 +262,33 @@ fn blanks_around_cells_comments_and_blank_lines_are_tolerated() {
     );
     assert_eq!(rec.require("gy").unwrap(), &[2.0, -3.0]);
 }
+
+#[test]
+fn a_file_whose_first_line_is_numeric_has_no_header() {
+    // As NBS14 and Stable32 data are published: a comment, then one value per line.
+    let rec = read("# NBS14, tau0 = 1 s\n8.9e-1\n-1.5e-1\n\n3.0e-1\n").unwrap();
+    assert_eq!(rec.names(), [recording::HEADERLESS_SINGLE]);
+    assert_eq!(rec.require("value").unwrap(), [0.89, -0.15, 0.3]);
+    let rec = read("0,1.5,2\n0.1,2.5,3\n").unwrap();
+    assert_eq!(rec.names(), ["c1", "c2", "c3"]);
+    assert_eq!(rec.require("c1").unwrap(), [0.0, 0.1]);
+    // Errors still name the file's own line numbers.
+    let e = read("# c\n1.0\n2.0\nx\n").unwrap_err();
+    assert_eq!(e.line, Some(4), "{e}");
+    // A header that merely contains a number is still a header.
+    let rec = read("t,1\n0,2\n").unwrap();
+    assert_eq!(rec.names(), ["t", "1"]);
+}
+
+#[test]
+fn the_streaming_reader_reads_headerless_files_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(&dir, "x.txt", "5\n6\n7\n");
+    let mut s = CsvStream::open(&p, &ReadOptions::default(), &["value"]).unwrap();
+    let mut row = [0.0];
+    let mut got = Vec::new();
+    while s.next_row(&mut row).unwrap() {
+        got.push(row[0]);
+    }
+    assert_eq!(got, [5.0, 6.0, 7.0]);
+}
