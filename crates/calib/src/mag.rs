@@ -62,7 +62,7 @@ pub struct MagFit {
     pub method: Method,
     /// True when the L1 fit needed the diagonal-dominance constraint to stay an ellipsoid.
     pub constrained: bool,
-    /// Number of samples.
+    /// Number of samples given (statistics are over the `n − rejected` kept).
     pub n: usize,
     /// Loss of the geometric refinement, if one was applied ([`refine`]).
     pub refined: Option<Loss>,
@@ -184,6 +184,17 @@ fn ellipsoid(v: &V10, nm: &Norm) -> Option<(Matrix3<f64>, Vector3<f64>)> {
 /// The paper's algebraic SVD fit.
 pub fn fit_svd(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
     check(samples)?;
+    let (l, b) = svd_ellipsoid(samples)?.ok_or_else(|| {
+        Error::Degenerate(
+            "the least-squares quadric is not an ellipsoid (outliers or too little rotation); try the L1 fit".into(),
+        )
+    })?;
+    finish(samples, l, b, field_ut, Method::Svd, false, Loss::L2)
+}
+
+/// The paper's algebraic least-squares ellipsoid (unit sphere after `L (x − b)`), or None when
+/// the quadric is not an ellipsoid.
+fn svd_ellipsoid(samples: &[[f64; 3]]) -> Result<Option<(Matrix3<f64>, Vector3<f64>)>> {
     let nm = normalisation(samples, false)?;
     let mut scatter = SMatrix::<f64, 10, 10>::zeros();
     for s in samples {
@@ -194,12 +205,7 @@ pub fn fit_svd(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
     let e = scatter.symmetric_eigen();
     let imin = e.eigenvalues.imin();
     let v: V10 = e.eigenvectors.column(imin).into_owned();
-    let (l, b) = ellipsoid(&v, &nm).ok_or_else(|| {
-        Error::Degenerate(
-            "the least-squares quadric is not an ellipsoid (outliers or too little rotation); try the L1 fit".into(),
-        )
-    })?;
-    finish(samples, l, b, field_ut, Method::Svd, false, Loss::L2)
+    Ok(ellipsoid(&v, &nm))
 }
 
 /// Solves min Σ|Dᵢv| s.t. trace(M) = 1 (and diagonal dominance of M when `dd`).
@@ -483,47 +489,201 @@ pub fn refine(samples: &[[f64; 3]], start: &MagFit, loss: Loss) -> Result<MagFit
 /// Residuals beyond this many robust standard deviations count as gross outliers in [`fit_robust`].
 pub const OUTLIER_SIGMAS: f64 = 10.0;
 
-/// The default magnetometer fit: robust first, efficient last. The L1 algebraic LP gives a start
-/// that gross outliers cannot move; a geometric Huber refinement follows; samples whose norm
-/// residual then exceeds 10 robust standard deviations are set aside (gross spikes only: hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good samples) and a
-/// final geometric least-squares refinement on the rest minimises the norm spread itself.
-/// Statistics in the result are over all samples.
+/// Samples farther than this many median distances from the samples' coordinate-wise median are
+/// gross outliers before any fit ([`fit_robust`]). A magnetometer's samples lie on an ellipsoid
+/// shell: from a centre inside it, distances differ by the soft iron's anisotropy (real sensors:
+/// well under 2:1), and from a median off-centre (a partial rotation) by at most the shell's
+/// diameter over its median chord (about 2:1 for a hemisphere). Spikes beyond 4 are not data.
+pub const SHELL_FACTOR: f64 = 4.0;
+
+/// Largest share of samples [`fit_robust`] sets aside as gross outliers; past it, it refuses
+/// (tested with 1 %, 5 % and 10 % spikes in `tests/mag_outliers.rs`).
+pub const MAX_OUTLIER_FRACTION: f64 = 0.2;
+
+/// Smallest spread of the calibrated samples' directions (√trace of the covariance of the unit
+/// vectors: 1 for directions all over the sphere, ≈ θ/√2 for a cap of half-angle θ) that
+/// [`fit_robust`] accepts. A collapsed correction (the ellipsoid fitted to a few spikes, a sphere
+/// far away through the data) maps every sample to nearly one vector, with a tiny norm spread
+/// that looks like a perfect fit.
+pub const MIN_DIRECTION_SPREAD: f64 = 0.05;
+
+/// Indices of the samples within [`SHELL_FACTOR`] median distances of the coordinate-wise median.
+fn shell_inliers(samples: &[[f64; 3]]) -> Vec<usize> {
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let centre = Vector3::from_fn(|a, _| med(&mut samples.iter().map(|s| s[a]).collect()));
+    let dist: Vec<f64> = samples
+        .iter()
+        .map(|s| (Vector3::from(*s) - centre).norm())
+        .collect();
+    let lim = SHELL_FACTOR * med(&mut dist.clone());
+    (0..samples.len()).filter(|&i| dist[i] <= lim).collect()
+}
+
+/// Random subsets tried by [`consensus`], and their size.
+const CONSENSUS_TRIALS: usize = 500;
+const CONSENSUS_SUBSET: usize = MIN_SAMPLES;
+/// Samples [`consensus`] scores each candidate on (a fixed stride through larger recordings).
+const CONSENSUS_SCORED: usize = 5000;
+
+/// Least-median-of-squares consensus: the ellipsoid through random subsets of
+/// [`CONSENSUS_SUBSET`] samples with the smallest median norm residual, and the samples within
+/// [`OUTLIER_SIGMAS`] robust standard deviations of it. A fifth of the samples being spikes still
+/// leaves about one subset in a hundred clean, and one clean subset is enough; the L1 fit alone
+/// is moved by a few percent of moderate spikes. Deterministic (fixed seed).
+fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let n = samples.len();
+    if n < 2 * CONSENSUS_SUBSET {
+        return samples.to_vec();
+    }
+    // splitmix64: a dozen lines instead of a random-number dependency for index picking.
+    let mut state = 0x006d_6167_5f66_6974_u64;
+    let mut next = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let stride = n.div_ceil(CONSENSUS_SCORED).max(1);
+    let scored: Vec<Vector3<f64>> = samples
+        .iter()
+        .step_by(stride)
+        .map(|s| Vector3::from(*s))
+        .collect();
+    let residuals = |l: &Matrix3<f64>, b: &Vector3<f64>, x: &[Vector3<f64>]| -> DVector<f64> {
+        DVector::from_iterator(x.len(), x.iter().map(|m| (l * (m - b)).norm() - 1.0))
+    };
+    let mut best: Option<(f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let mut subset = Vec::with_capacity(CONSENSUS_SUBSET);
+    let mut chosen: Vec<usize> = Vec::with_capacity(CONSENSUS_SUBSET);
+    for _ in 0..CONSENSUS_TRIALS {
+        chosen.clear();
+        while chosen.len() < CONSENSUS_SUBSET {
+            let i = (next() % n as u64) as usize;
+            if !chosen.contains(&i) {
+                chosen.push(i);
+            }
+        }
+        subset.clear();
+        subset.extend(chosen.iter().map(|&i| samples[i]));
+        let Ok(Some((l, b))) = svd_ellipsoid(&subset) else {
+            continue;
+        };
+        let score = lsq::robust_scale(&residuals(&l, &b, &scored));
+        if score.is_finite() && best.as_ref().is_none_or(|(s, _, _)| score < *s) {
+            best = Some((score, l, b));
+        }
+    }
+    let Some((_, l, b)) = best else {
+        return samples.to_vec();
+    };
+    let all: Vec<Vector3<f64>> = samples.iter().map(|s| Vector3::from(*s)).collect();
+    let r = residuals(&l, &b, &all);
+    let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
+    samples
+        .iter()
+        .zip(r.iter())
+        .filter(|(_, e)| e.abs() <= lim)
+        .map(|(m, _)| *m)
+        .collect()
+}
+
+/// √trace of the covariance of the directions of `v` (see [`MIN_DIRECTION_SPREAD`]).
+fn direction_spread(v: impl Iterator<Item = Vector3<f64>>) -> f64 {
+    let (mut sum, mut sq, mut n) = (Vector3::zeros(), 0.0, 0.0);
+    for u in v.filter_map(|x| x.try_normalize(f64::MIN_POSITIVE)) {
+        sum += u;
+        sq += 1.0;
+        n += 1.0;
+    }
+    if n == 0.0 {
+        return 0.0;
+    }
+    // E|u|² − |E u|² with |u| = 1.
+    (sq / n - (sum / n).norm_squared()).max(0.0).sqrt()
+}
+
+/// The default magnetometer fit: robust first, efficient last. Samples far outside the shell
+/// the data lie on ([`SHELL_FACTOR`]) are set aside first; the L1 algebraic LP then gives a start
+/// that the remaining outliers cannot move; a geometric Huber refinement follows; samples whose
+/// norm residual then exceeds 10 robust standard deviations are set aside too (gross spikes only:
+/// hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good
+/// samples) and a final geometric least-squares refinement on the rest minimises the norm spread
+/// itself. Statistics in the result are over the samples kept; [`MagFit::rejected`] counts the
+/// others. Refuses (rather than report a collapsed correction as a good one) when more than
+/// [`MAX_OUTLIER_FRACTION`] of the samples are outliers or the calibrated directions collapse
+/// ([`MIN_DIRECTION_SPREAD`]).
 pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
-    let start = fit_l1(samples, field_ut)?;
-    let hub = refine(samples, &start, Loss::Huber)?;
+    check(samples)?;
+    let total = samples.len();
+    let too_many = |kept: usize| {
+        let out = total - kept;
+        Error::Degenerate(format!(
+            "{out} of {total} magnetometer samples ({:.1} %) are gross outliers, more than the robust fit tolerates ({:.0} %): remove the spikes or check the sensor and its connection",
+            100.0 * out as f64 / total as f64,
+            100.0 * MAX_OUTLIER_FRACTION
+        ))
+    };
+    let tolerated = |kept: usize| (total - kept) as f64 <= MAX_OUTLIER_FRACTION * total as f64;
+    let shell: Vec<[f64; 3]> = shell_inliers(samples)
+        .into_iter()
+        .map(|i| samples[i])
+        .collect();
+    if !tolerated(shell.len()) {
+        return Err(too_many(shell.len()));
+    }
+    let shell = consensus(&shell);
+    if !tolerated(shell.len()) {
+        return Err(too_many(shell.len()));
+    }
+    let start = fit_l1(&shell, field_ut)?;
+    let hub = refine(&shell, &start, Loss::Huber)?;
     let c = hub
         .triad
         .correction()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
     let f = field_ut.unwrap_or(1.0);
     let r: DVector<f64> = DVector::from_iterator(
-        samples.len(),
-        samples
+        shell.len(),
+        shell
             .iter()
             .map(|m| (c * Vector3::from(*m) - hub.triad.b).norm() / f - 1.0),
     );
     let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
-    let inliers: Vec<[f64; 3]> = samples
+    let inliers: Vec<[f64; 3]> = shell
         .iter()
         .zip(r.iter())
         .filter(|(_, e)| e.abs() <= lim)
         .map(|(m, _)| *m)
         .collect();
-    if inliers.len() < MIN_SAMPLES {
-        return Ok(hub);
+    if !tolerated(inliers.len()) {
+        return Err(too_many(inliers.len()));
     }
-    let fin = refine(&inliers, &hub, Loss::L2)?;
+    let fin = if inliers.len() < MIN_SAMPLES {
+        hub
+    } else {
+        refine(&inliers, &hub, Loss::L2)?
+    };
     let c = fin
         .triad
         .correction()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let spread = direction_spread(inliers.iter().map(|m| c * Vector3::from(*m) - fin.triad.b));
+    if spread < MIN_DIRECTION_SPREAD {
+        return Err(Error::Degenerate(format!(
+            "the fit collapsed: the calibrated samples all point nearly the same way (direction spread {spread:.4} < {MIN_DIRECTION_SPREAD}); the data hold more gross outliers than the fit can set aside, or the sensor was hardly rotated"
+        )));
+    }
     let l = c / f;
     let b = c
         .try_inverse()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?
         * fin.triad.b;
     let mut out = finish(
-        samples,
+        &inliers,
         l,
         b,
         field_ut,
@@ -534,7 +694,8 @@ pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit>
     out.s_std = fin.s_std;
     out.b_std = fin.b_std;
     out.refined = Some(Loss::L2);
-    out.rejected = samples.len() - inliers.len();
+    out.n = total;
+    out.rejected = total - inliers.len();
     Ok(out)
 }
 
@@ -544,4 +705,33 @@ pub fn relative_spread(v: &[f64]) -> f64 {
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
     if m != 0.0 { var.sqrt() / m } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn direction_spread_tells_a_sphere_from_a_collapsed_map() {
+        // Directions over the whole sphere (the 14 face and corner directions of a cube).
+        let mut v = Vec::new();
+        for a in 0..3 {
+            for s in [-1.0, 1.0] {
+                let mut u = Vector3::zeros();
+                u[a] = s;
+                v.push(u);
+            }
+        }
+        for x in [-1.0, 1.0] {
+            for y in [-1.0, 1.0] {
+                for z in [-1.0, 1.0] {
+                    v.push(Vector3::new(x, y, z));
+                }
+            }
+        }
+        assert!((direction_spread(v.iter().copied()) - 1.0).abs() < 1e-12);
+        // What a collapsed correction gives: every sample mapped to nearly one vector.
+        let collapsed = v.iter().map(|u| Vector3::new(1.0, 0.0, 0.0) + 1e-3 * u);
+        assert!(direction_spread(collapsed) < 1e-2 && MIN_DIRECTION_SPREAD > 1e-2);
+    }
 }
