@@ -22,7 +22,10 @@
 # HUGEPAGES=1 to run the daemon with glibc's transparent-huge-page tunable
 # (GLIBC_TUNABLES=glibc.malloc.hugetlb=1: a thousand trackers' state is ~100 MB, and on 4 KiB
 # pages every device switch also misses the TLB), DETECTOR=shoe|adaptive (default adaptive,
-# the tracker default), CORE (default 0) is the core
+# the tracker default), TAP=A,S to attach A live-tap subscribers that read every update and S
+# that never read (`basestation run --bench-tap A,S`, a hidden benchmark flag; TAP=1 is 1,1):
+# alternate runs with and without it to measure what the tap costs, GEN=path to run another
+# build of the load generator, CORE (default 0) is the core
 # the daemon is pinned to (all its threads: readers, processing, recording); the generator runs
 # on the other core. CORE=none runs both unpinned (the daemon may then use both cores).
 #
@@ -52,7 +55,13 @@ DETECTOR=${DETECTOR:-adaptive}
 cargo build --release --locked -p basestation --bin basestation --example loadgen >&2
 TARGET=${CARGO_TARGET_DIR:-target}
 BIN=${BIN:-$TARGET/release/basestation}
-GEN=$TARGET/release/examples/loadgen
+GEN=${GEN:-$TARGET/release/examples/loadgen}
+TAP_ARGS=()
+case "${TAP:-}" in
+  "") ;;
+  1) TAP_ARGS=(--bench-tap 1,1) ;;
+  *) TAP_ARGS=(--bench-tap "$TAP") ;;
+esac
 CAL=crates/basestation/tests/data/model_calibration.toml
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
@@ -63,7 +72,7 @@ else
   PIN_D=(taskset -c "$CORE"); PIN_G=(taskset -c "$OTHER")
 fi
 echo "machine: $(nproc) cores, $(uname -m), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs); load before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}; transport=${TRANSPORT:-tcp}"
+echo "each run: $SECS s of data per device; daemon pinned to core $CORE; detector $DETECTOR; record=${RECORD:-1}; synchronous=${SYNC:-0}; gaits=${GAITS:-16}; hugepages=${HUGEPAGES:-0}; transport=${TRANSPORT:-tcp}; tap=${TAP:-none}"
 reference() {
   [ "${REF:-0}" = 1 ] || return 0
   local r
@@ -100,7 +109,7 @@ for N in "${NS[@]}"; do
   STEAL0=$(steal)
   "${PIN_D[@]}" "${ENV_D[@]}" /usr/bin/time -v -o "$WORK/time.txt" \
     "$BIN" run --quiet --source "$SRC" --calibration "$CAL" --track \
-    --track-detector "$DETECTOR" "${REC_ARGS[@]}" --duration "$((SECS + 8))" \
+    --track-detector "$DETECTOR" "${REC_ARGS[@]}" "${TAP_ARGS[@]}" --duration "$((SECS + 8))" \
     > "$WORK/daemon.txt" 2> "$WORK/daemon.err" &
   DPID=$!
   sleep 0.5

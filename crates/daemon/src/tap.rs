@@ -24,7 +24,7 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySen
 use ekf::NavState;
 
 /// Updates a subscriber's queue holds unless it asks for another length: 0.32 s at the default
-/// interval, a few MB at a thousand devices.
+/// interval.
 pub const DEFAULT_QUEUE_LEN: usize = 8;
 
 /// How the tap batches.
@@ -33,8 +33,11 @@ pub struct TapOptions {
     /// Host time between two updates, s (default 0.04: 25 updates a second). An update is
     /// published after the input that ends the interval, so with sparse input they come later.
     pub interval_s: f64,
-    /// Most samples, and most poses, one update carries per device (default 512, 0.8 s at
-    /// 640 Hz); a device's samples beyond it are cut and counted.
+    /// Most samples, and most poses, one update carries per device (default 128: 0.2 s at
+    /// 640 Hz, five intervals' worth); a device's samples beyond it are cut and counted. With
+    /// the queue length it bounds what a stalled subscriber holds: at most
+    /// `queue_len × devices × max_samples_per_device` samples of 80 bytes (10 MB per queued
+    /// update at a thousand devices; about 2 MB at their usual rate, 26 samples per interval).
     pub max_samples_per_device: u32,
 }
 
@@ -42,7 +45,7 @@ impl Default for TapOptions {
     fn default() -> Self {
         Self {
             interval_s: 0.04,
-            max_samples_per_device: 512,
+            max_samples_per_device: 128,
         }
     }
 }
@@ -477,6 +480,11 @@ mod tests {
         assert_eq!(stalled.try_recv().map(|u| u.seq), Ok(1));
         assert_eq!(stalled.try_recv(), Err(RecvError::Ended));
         assert_eq!(active.recv(), Err(RecvError::Ended));
+    }
+
+    #[test]
+    fn a_sample_takes_the_80_bytes_the_memory_bound_is_given_in() {
+        assert_eq!(std::mem::size_of::<TapSample>(), 80);
     }
 
     #[test]

@@ -277,3 +277,42 @@ fn stop_ends_a_run_of_a_live_source_and_a_late_subscriber_gets_nothing() {
     assert_eq!(sub.recv(), Err(RecvError::Ended));
     assert_eq!(tap.subscribe().try_recv(), Err(RecvError::Ended));
 }
+
+#[test]
+fn receivers_sharing_a_device_address_stay_apart_in_the_tap() {
+    let tap = Tap::new(TapOptions {
+        interval_s: 0.0,
+        ..TapOptions::default()
+    });
+    let sub = tap.subscribe_with_queue(1 << 16);
+    let summary = run(DaemonConfig::new(vec![
+        "sim:static,duration_s=3,seed=1".parse().unwrap(),
+        "sim:static,duration_s=2,seed=2".parse().unwrap(),
+    ])
+    .with_tap(tap));
+    let updates: Vec<_> = sub.iter().collect();
+    let last = updates.last().unwrap();
+    assert_eq!(last.devices.len(), 2);
+    for st in &summary.streams {
+        let dev = &st.devices[0];
+        let i = last
+            .devices
+            .iter()
+            .position(|d| d.receiver == st.receiver && d.address == dev.address)
+            .unwrap();
+        assert_eq!(last.devices[i].samples, dev.samples);
+        assert_eq!(&*last.devices[i].stream_label, st.label.as_str());
+        let got: u64 = updates
+            .iter()
+            .map(|u| {
+                u.samples_of(i).count() as u64
+                    + u.devices.get(i).map_or(0, |d| d.samples_cut as u64)
+            })
+            .sum();
+        assert_eq!(got, dev.samples, "receiver {}", st.receiver);
+    }
+    assert_ne!(
+        summary.streams[0].devices[0].samples,
+        summary.streams[1].devices[0].samples
+    );
+}

@@ -14,6 +14,26 @@ use crate::station::Clock;
 
 const NO_SLOT: u32 = u32::MAX;
 
+/// A device's share of the batch being collected; kept apart from [`Device`] so that the
+/// per-sample bookkeeping of a thousand devices stays in a small table.
+#[derive(Debug, Clone, Copy)]
+struct InBatch {
+    samples: u32,
+    poses: u32,
+    cut: u32,
+    /// Index into the batch of its last sample and pose (`NO_SLOT`: none).
+    last_sample: u32,
+    last_pose: u32,
+}
+
+const EMPTY: InBatch = InBatch {
+    samples: 0,
+    poses: 0,
+    cut: 0,
+    last_sample: NO_SLOT,
+    last_pose: NO_SLOT,
+};
+
 /// What is kept of a device between updates.
 struct Device {
     stream: StreamId,
@@ -47,10 +67,12 @@ pub(crate) struct Collector {
     streams: Vec<StreamSlots>,
     /// The stream of the input being handled (index into `streams`).
     current: usize,
+    /// The last (address, slot) looked up on the current stream: a packet's samples come in a
+    /// run of one device.
+    cached: Option<(u8, usize)>,
     devices: Vec<Device>,
-    /// Samples and poses of each device in the batch.
-    counts: Vec<(u32, u32)>,
-    cut: Vec<u32>,
+    /// Each device's share of the batch, by slot.
+    batch: Vec<InBatch>,
     samples: Vec<TapSample>,
     poses: Vec<TapPose>,
     samples_cut: u64,
@@ -72,9 +94,9 @@ impl Collector {
             tracking,
             streams: Vec::new(),
             current: 0,
+            cached: None,
             devices: Vec::new(),
-            counts: Vec::new(),
-            cut: Vec::new(),
+            batch: Vec::new(),
             samples: Vec::new(),
             poses: Vec::new(),
             samples_cut: 0,
@@ -91,6 +113,7 @@ impl Collector {
         self.on = self.tap.active();
         if self.on {
             self.current = self.stream_index(stream, label);
+            self.cached = None;
         }
         self.on
     }
@@ -113,7 +136,19 @@ impl Collector {
     }
 
     /// The slot of `address` on the current stream, created on first use.
+    #[inline]
     fn slot(&mut self, address: u8) -> usize {
+        match self.cached {
+            Some((a, slot)) if a == address => slot,
+            _ => {
+                let slot = self.lookup(address);
+                self.cached = Some((address, slot));
+                slot
+            }
+        }
+    }
+
+    fn lookup(&mut self, address: u8) -> usize {
         let s = &mut self.streams[self.current];
         let slot = s.slots[usize::from(address)];
         if slot != NO_SLOT {
@@ -136,8 +171,7 @@ impl Collector {
             last_seen_s: None,
             previous: None,
         });
-        self.counts.push((0, 0));
-        self.cut.push(0);
+        self.batch.push(EMPTY);
         if let Some(s) = self.streams.iter_mut().find(|s| s.stream == stream) {
             // Fewer than 2^32 − 1 devices: 256 per stream and one stream per connection.
             s.slots[usize::from(address)] = slot as u32;
@@ -149,13 +183,15 @@ impl Collector {
     pub(crate) fn sample(&mut self, s: &ImuSample, accel_mps2: [f64; 3], gyro_radps: [f64; 3]) {
         let slot = self.slot(s.device);
         let max = self.tap.shared.options.max_samples_per_device;
-        let count = &mut self.counts[slot].0;
-        if *count >= max {
-            self.cut[slot] += 1;
+        let b = &mut self.batch[slot];
+        if b.samples >= max {
+            b.cut += 1;
             self.samples_cut += 1;
             return;
         }
-        *count += 1;
+        b.samples += 1;
+        // Fewer than 2^32 samples in one batch (the per-device bound times the devices).
+        b.last_sample = self.samples.len() as u32;
         self.samples.push(TapSample {
             device: slot as u32,
             index: s.index,
@@ -170,12 +206,13 @@ impl Collector {
     pub(crate) fn pose(&mut self, address: u8, pose: &NavState) {
         let slot = self.slot(address);
         let max = self.tap.shared.options.max_samples_per_device;
-        let count = &mut self.counts[slot].1;
-        if *count >= max {
+        let b = &mut self.batch[slot];
+        if b.poses >= max {
             self.poses_cut += 1;
             return;
         }
-        *count += 1;
+        b.poses += 1;
+        b.last_pose = self.poses.len() as u32;
         self.poses.push(TapPose {
             device: slot as u32,
             pose: *pose,
@@ -192,6 +229,7 @@ impl Collector {
         pose: &NavState,
     ) {
         self.current = self.stream_index(stream, label);
+        self.cached = None;
         self.pose(address, pose);
     }
 
@@ -238,25 +276,25 @@ impl Collector {
             let label = || st.label.clone();
             self.current = self.stream_index(stream, label);
             for d in st.pipeline.devices() {
-                self.slot(d.address);
+                self.lookup(d.address);
             }
         }
-        for s in &self.samples {
-            let d = &mut self.devices[s.device as usize];
-            d.last_sample = Some(*s);
-            d.last_seen_s = Some(
-                d.last_seen_s
-                    .map_or(s.host_time_s, |t| t.max(s.host_time_s)),
-            );
-        }
-        for p in &self.poses {
-            self.devices[p.device as usize].last_pose = Some(p.pose);
-        }
+        self.cached = None;
         let devices = self
             .devices
             .iter_mut()
-            .enumerate()
-            .map(|(slot, d)| {
+            .zip(&self.batch)
+            .map(|(d, b)| {
+                if let Some(s) = self.samples.get(b.last_sample as usize) {
+                    d.last_sample = Some(*s);
+                    let t = d
+                        .last_seen_s
+                        .map_or(s.host_time_s, |t| t.max(s.host_time_s));
+                    d.last_seen_s = Some(t);
+                }
+                if let Some(p) = self.poses.get(b.last_pose as usize) {
+                    d.last_pose = Some(p.pose);
+                }
                 let st = streams.get(&d.stream);
                 let stats = st.and_then(|s| s.pipeline.device(d.address));
                 let packets = stats.map_or(0, |s| s.imu_packets + s.aux_packets + s.info_packets);
@@ -295,15 +333,16 @@ impl Collector {
                     calibrated: self.calibrated,
                     tracking: self.tracking,
                     last_seen_s: d.last_seen_s,
-                    samples_in_update: self.counts[slot].0,
-                    samples_cut: self.cut[slot],
+                    samples_in_update: b.samples,
+                    samples_cut: b.cut,
                 }
             })
             .collect();
-        // The next batch is about as large as this one: one allocation each, not a growth.
-        let (n, m) = (self.samples.len(), self.poses.len());
-        let samples = std::mem::replace(&mut self.samples, Vec::with_capacity(n + n / 4));
-        let poses = std::mem::replace(&mut self.poses, Vec::with_capacity(m + m / 4));
+        // The next batch gets at least this one's room: one allocation per update, not a
+        // growth by doubling (reallocations were a fifth of the tap's instructions).
+        let (n, m) = (room(&self.samples), room(&self.poses));
+        let samples = std::mem::replace(&mut self.samples, Vec::with_capacity(n));
+        let poses = std::mem::replace(&mut self.poses, Vec::with_capacity(m));
         let update = TapUpdate {
             seq: self.seq,
             host_time_s: now,
@@ -327,9 +366,13 @@ impl Collector {
     fn reset_batch(&mut self) {
         self.samples.clear();
         self.poses.clear();
-        self.counts.fill((0, 0));
-        self.cut.fill(0);
+        self.batch.fill(EMPTY);
         self.samples_cut = 0;
         self.poses_cut = 0;
     }
+}
+
+/// Room for the next batch: this one's capacity, or its length and a quarter more.
+fn room<T>(v: &Vec<T>) -> usize {
+    v.capacity().max(v.len() + v.len() / 4)
 }
