@@ -1,4 +1,4 @@
-//! Shared plumbing for the PNG/SVG figures the offline tools draw (plotters).
+//! Plotters plumbing shared by every figure: the embedded font, the [`Figure`] trait, saving.
 //!
 //! Text is drawn with an embedded DejaVu Sans so that plots render the same on any machine,
 //! without fontconfig.

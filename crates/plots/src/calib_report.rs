@@ -1,56 +1,15 @@
-//! Report figures of `basestation calibrate`: per-pose errors before/after (paper Fig. 15), gyro
+//! Calibration report figures: per-pose errors before/after (paper Fig. 15), gyro
 //! errors before/after (Figs. 17–18), raw vs calibrated magnetometer clouds and norms (Figs. 19–20),
 //! bias against temperature with the spline (Fig. 11).
 
 use std::path::Path;
 
 use anyhow::Result;
-use calib::temperature::TempFit;
+use offline::calibrate::Report;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::plot::{Figure, de, save};
-
-/// What to draw.
-pub enum Report {
-    /// Norm error per static pose, m/s².
-    Accel {
-        /// Before calibration.
-        before: Vec<f64>,
-        /// After.
-        after: Vec<f64>,
-    },
-    /// Error per table segment (rad/s) against the reference rate magnitude.
-    GyroTable {
-        /// |ω_ref| per segment, rad/s.
-        reference: Vec<f64>,
-        /// Error before, rad/s.
-        before: Vec<f64>,
-        /// Error after, rad/s.
-        after: Vec<f64>,
-    },
-    /// Gravity-direction error per transition, rad.
-    GyroTransitions {
-        /// Before.
-        before: Vec<f64>,
-        /// After.
-        after: Vec<f64>,
-    },
-    /// Magnetometer samples.
-    Mag {
-        /// Raw.
-        raw: Vec<[f64; 3]>,
-        /// Calibrated.
-        calibrated: Vec<[f64; 3]>,
-    },
-    /// Temperature drift.
-    Temp {
-        /// The fit.
-        fit: Box<TempFit>,
-        /// Sensor unit.
-        unit: String,
-    },
-}
+use crate::figure::{Figure, de, save};
 
 /// Saves the report (PNG or SVG by extension).
 pub fn save_report(r: &Report, path: &Path) -> Result<()> {
