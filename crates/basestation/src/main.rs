@@ -3,8 +3,6 @@
 
 mod cli;
 mod daemon;
-mod input;
-mod plot;
 
 use clap::{Parser, Subcommand};
 

@@ -2,8 +2,8 @@
 //! built-in device model, through the same byte path a serial receiver uses.
 //!
 //! 1. Calibration: the model's cube and mag-rotation experiments are simulated, decoded and fed
-//!    to `calibrate accel`, `calibrate gyro` (imu_tk method on the cube poses) and
-//!    `calibrate mag`, giving `out/calibration.toml`.
+//!    to the accelerometer, gyroscope (imu_tk method on the cube poses) and magnetometer fits
+//!    of `offline::calibrate`, giving `out/calibration.toml`.
 //! 2. The walk (three round trips, ~60 m) streams through a lossy radio channel with bit errors
 //!    into the daemon: pipeline, MCAP recording, sample collection.
 //! 3. ZUPT tracking with the calibration, and the error against the ground truth.
@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use clap::Parser;
 use nalgebra::Vector3;
+use offline::calibrate::{CalibrateOptions, GyroMethod, Kind};
+use offline::track::TrackOptions;
 use recording::mcap::{RecorderOptions, SessionInfo};
 use recording::{ReadOptions, Recording};
 
@@ -31,18 +32,6 @@ const WALK_CHANNEL: [&str; 5] = [
     "channel.ber=2e-5",
 ];
 
-#[derive(Parser)]
-struct Calibrate {
-    #[command(flatten)]
-    args: super::calibrate::Args,
-}
-
-#[derive(Parser)]
-struct Track {
-    #[command(flatten)]
-    args: super::track::Args,
-}
-
 fn simulate_to_csv(scenario: &str, path: &Path) -> Result<()> {
     let exp = simsource::experiment(scenario, &[])?;
     let (_, bytes) = exp
@@ -53,12 +42,15 @@ fn simulate_to_csv(scenario: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn calibrate(args: &[&str]) -> Result<()> {
-    let mut argv = vec!["calibrate"];
-    argv.extend_from_slice(args);
-    let c = Calibrate::try_parse_from(argv)?;
-    super::calibrate::run(c.args)?;
-    Ok(())
+/// `basestation calibrate KIND INPUT --out OUT` with the default options.
+fn calibrate(kind: Kind, input: &Path, out: &Path, gyro_method: GyroMethod) -> Result<()> {
+    let opts = CalibrateOptions {
+        gyro_method,
+        tool: super::calibrate::tool(),
+        ..Default::default()
+    };
+    let c = offline::calibrate::calibrate_file(kind, input, out, &opts, &mut |n| eprintln!("{n}"))?;
+    super::calibrate::report(&c, out, None)
 }
 
 fn s(p: &Path) -> String {
@@ -82,16 +74,9 @@ pub fn run() -> Result<ExitCode> {
     let _ = std::fs::remove_file(&cal);
     simulate_to_csv("cube", &cube)?;
     simulate_to_csv("mag-rotation", &magr)?;
-    calibrate(&["accel", &s(&cube), "--out", &s(&cal)])?;
-    calibrate(&[
-        "gyro",
-        &s(&cube),
-        "--out",
-        &s(&cal),
-        "--gyro-method",
-        "imu-tk",
-    ])?;
-    calibrate(&["mag", &s(&magr), "--out", &s(&cal)])?;
+    calibrate(Kind::Accel, &cube, &cal, GyroMethod::Auto)?;
+    calibrate(Kind::Gyro, &cube, &cal, GyroMethod::ImuTk)?;
+    calibrate(Kind::Mag, &magr, &cal, GyroMethod::Auto)?;
     let cal_text =
         std::fs::read_to_string(&cal).with_context(|| format!("reading {}", cal.display()))?;
 
@@ -175,17 +160,18 @@ pub fn run() -> Result<ExitCode> {
     println!("\n[3/3] ZUPT tracking (error-state EKF, calibrated)");
     let traj = out.join("trajectory.csv");
     let plot = out.join("trajectory.png");
-    let t = Track::try_parse_from([
-        "track",
-        &s(&walk_csv),
-        "--calibration",
-        &s(&cal),
-        "--out",
-        &s(&traj),
-        "--plot",
-        &s(&plot),
-    ])?;
-    super::track::run(t.args)?;
+    let notify = &mut |n: offline::Notice| eprintln!("{n}");
+    let walk = offline::input::read(&walk_csv, &Default::default(), notify)?;
+    let calibration = offline::calfile::read(&cal)?;
+    let tracked = offline::track::track(
+        &walk,
+        &walk_csv,
+        Some(&calibration),
+        &TrackOptions::default(),
+        notify,
+    )?;
+    offline::track::write_trajectory(&traj, &tracked)?;
+    super::track::present(&tracked, &walk, &walk_csv, &traj, None, Some(&plot))?;
     let metrics = trajectory_error(&traj, &walk_csv)?;
     let live_vs_offline = live_difference(&station, &traj)?;
 

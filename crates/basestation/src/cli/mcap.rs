@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Subcommand;
-use recording::mcap::{self as rmcap, DoctorOptions, RecorderOptions, Severity};
+use recording::mcap::{self as rmcap, DoctorOptions, Severity};
 
 /// Inspect and repair MCAP recordings.
 #[derive(clap::Args, Debug)]
@@ -89,13 +89,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             })
         }
         Verb::Recover { file, out } => {
-            if same_file(&file, &out) {
-                bail!(
-                    "{}: --out must differ from the input (recover never overwrites its input)",
-                    out.display()
-                );
-            }
-            let rep = rmcap::recover(&file, &out, &RecorderOptions::default())?;
+            let rep = offline::mcap::recover(&file, &out)?;
             for i in &rep.scan.issues {
                 if i.severity == Severity::Error {
                     eprintln!("{i}");
@@ -119,12 +113,5 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 ExitCode::SUCCESS
             })
         }
-    }
-}
-
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
     }
 }

@@ -1,7 +1,7 @@
-//! One module per `basestation` subcommand; each exposes `Args` (clap) and `run`.
+//! One module per `basestation` subcommand; each exposes `Args` (clap) and `run`, which parses,
+//! calls the `offline` library (and `plots` for figures) and prints.
 pub mod allan;
 pub mod apply;
-pub mod calib_report;
 pub mod calibrate;
 pub mod default_run;
 pub mod export;
