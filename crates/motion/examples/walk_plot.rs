@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use std::error::Error;
 use std::path::PathBuf;
 
-static FONT: &[u8] = include_bytes!("../../basestation/assets/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../plots/assets/DejaVuSans.ttf");
 
 fn main() -> Result<(), Box<dyn Error>> {
     for style in [FontStyle::Normal, FontStyle::Bold] {
