@@ -9,9 +9,11 @@ use std::io::Write;
 use std::path::Path;
 
 use allan::analysis::{NoiseModel, Options, analyse as analyse_curve};
-use allan::{Curve, Deviation, NoiseParams, Phase, TauGrid, edf, params};
+use allan::{Phase, edf, params};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
+
+pub use allan::{Curve, Deviation, NoiseParams, Point, TauGrid};
 
 use crate::input::{InputOptions, Source};
 use crate::notice::Notify;

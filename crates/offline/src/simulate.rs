@@ -126,6 +126,24 @@ pub struct Simulated {
     pub recording: Recording,
     /// What the device sent and the channel and receiver did.
     pub stats: RunStats,
+    /// Sample index of the first decoded row: the row at time `t` is sample
+    /// `round(t × rate_hz) + first_index` of the truth.
+    pub first_index: u64,
+    /// The device's nominal sample rate, Hz.
+    pub rate_hz: f64,
+}
+
+impl Simulated {
+    /// Truth sample index of each decoded row.
+    pub fn sample_indices(&self) -> Vec<u64> {
+        let period = 1.0 / self.rate_hz;
+        self.recording
+            .column(recording::columns::T)
+            .unwrap_or_default()
+            .iter()
+            .map(|t| (t / period).round() as u64 + self.first_index)
+            .collect()
+    }
 }
 
 /// Runs `sc`, writing the receiver's USB bytes to `raw` when given (not flushed: that is the
@@ -183,6 +201,8 @@ pub fn run(
     Ok(Simulated {
         recording: rec,
         stats,
+        first_index,
+        rate_hz: f64::from(exp.file.device.rate_hz),
     })
 }
 
@@ -195,6 +215,22 @@ pub struct SimulatedAll {
     pub truth: Vec<TruthSample>,
     /// The receiver's USB byte stream.
     pub raw: Vec<u8>,
+}
+
+impl SimulatedAll {
+    /// The true position (m, navigation frame) at each decoded row's sample instant.
+    pub fn truth_positions(&self) -> Vec<[f64; 3]> {
+        self.simulated
+            .sample_indices()
+            .iter()
+            .map(|&k| {
+                usize::try_from(k)
+                    .ok()
+                    .and_then(|k| self.truth.get(k))
+                    .map_or([f64::NAN; 3], |s| s.pos.into())
+            })
+            .collect()
+    }
 }
 
 /// [`run`] keeping the truth and the raw stream in memory (short scenarios).
