@@ -12,7 +12,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 
 /// What to do with gaps in `t` or empty cells.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -108,9 +108,10 @@ pub fn given_or_metadata(
             source: "--rate".into(),
         })),
         (None, Some(m)) => {
-            let Ok(r) = m.trim().parse::<f64>() else {
-                bail!("{name}: metadata rate_hz={m:?} is not a number");
-            };
+            let r: f64 = m
+                .trim()
+                .parse()
+                .with_context(|| format!("{name}: metadata rate_hz={m:?} is not a number"))?;
             Ok(Some(Rate {
                 hz: positive_rate(r, "metadata rate_hz")?,
                 source: "metadata rate_hz".into(),
@@ -394,7 +395,10 @@ mod tests {
         assert_eq!((r.hz, r.source.as_str()), (640.0, "metadata rate_hz"));
         assert!(given_or_metadata(None, None, "x").unwrap().is_none());
         let e = given_or_metadata(None, Some("fast"), "x.csv").unwrap_err();
-        assert!(e.to_string().starts_with("x.csv: metadata rate_hz"), "{e}");
+        assert_eq!(
+            format!("{e:#}"),
+            "x.csv: metadata rate_hz=\"fast\" is not a number: invalid float literal"
+        );
         assert!(given_or_metadata(Some(-1.0), None, "x").is_err());
         assert!(given_or_metadata(None, Some("0"), "x").is_err());
     }
