@@ -11,8 +11,8 @@ use plotters::prelude::*;
 
 use crate::figure::{Figure, de, save};
 
-/// Saves the report (PNG or SVG by extension).
-pub fn save_report(r: &Report, path: &Path) -> Result<()> {
+/// Draws the report `r` to `path` (PNG or SVG by extension).
+pub fn save_report(path: &Path, r: &Report) -> Result<()> {
     save(r, path, (1400, 700))
 }
 

@@ -140,7 +140,7 @@ fn every_calibration_report_draws() {
     ];
     for (k, r) in reports.iter().enumerate() {
         let p = dir.path().join(format!("r{k}.svg"));
-        plots::save_report(r, &p).unwrap();
+        plots::save_report(&p, r).unwrap();
         check(&p);
     }
 }

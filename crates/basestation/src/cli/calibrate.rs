@@ -194,7 +194,7 @@ pub fn report(c: &Calibration, out: &Path, figure: Option<&Path>) -> Result<()> 
     println!("{}", c.summary);
     println!("wrote {}", out.display());
     if let Some(path) = figure {
-        plots::save_report(&c.report, path)?;
+        plots::save_report(path, &c.report)?;
         println!("wrote {}", path.display());
     }
     Ok(())
