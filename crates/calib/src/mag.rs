@@ -489,42 +489,21 @@ pub fn refine(samples: &[[f64; 3]], start: &MagFit, loss: Loss) -> Result<MagFit
 /// Residuals beyond this many robust standard deviations count as gross outliers in [`fit_robust`].
 pub const OUTLIER_SIGMAS: f64 = 10.0;
 
-/// Samples farther than this many median distances from the samples' coordinate-wise median are
-/// gross outliers before any fit ([`fit_robust`]). A magnetometer's samples lie on an ellipsoid
-/// shell: from a centre inside it, distances differ by the soft iron's anisotropy (real sensors:
-/// well under 2:1), and from a median off-centre (a partial rotation) by at most the shell's
-/// diameter over its median chord (about 2:1 for a hemisphere). Spikes beyond 4 are not data.
-pub const SHELL_FACTOR: f64 = 4.0;
-
 /// Largest share of samples [`fit_robust`] sets aside as gross outliers; past it, it refuses
 /// (tested with 1 %, 5 % and 10 % spikes in `tests/mag_outliers.rs`).
 pub const MAX_OUTLIER_FRACTION: f64 = 0.2;
 
-/// Smallest spread of the calibrated samples' directions (√trace of the covariance of the unit
-/// vectors: 1 for directions all over the sphere, ≈ θ/√2 for a cap of half-angle θ) that
+/// Smallest spread of the calibrated samples' directions (√(2 λ₂) of their second moment, λ₂ its
+/// middle eigenvalue: 1 for a full circle, √(2/3) all over the sphere, ≈ θ/√2 for a cap of
+/// half-angle θ, 0 for directions along one line) that
 /// [`fit_robust`] accepts. A collapsed correction (the ellipsoid fitted to a few spikes, a sphere
 /// far away through the data) maps every sample to nearly one vector, with a tiny norm spread
 /// that looks like a perfect fit.
 pub const MIN_DIRECTION_SPREAD: f64 = 0.05;
 
-/// Indices of the samples within [`SHELL_FACTOR`] median distances of the coordinate-wise median.
-fn shell_inliers(samples: &[[f64; 3]]) -> Vec<usize> {
-    let med = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let centre = Vector3::from_fn(|a, _| med(&mut samples.iter().map(|s| s[a]).collect()));
-    let dist: Vec<f64> = samples
-        .iter()
-        .map(|s| (Vector3::from(*s) - centre).norm())
-        .collect();
-    let lim = SHELL_FACTOR * med(&mut dist.clone());
-    (0..samples.len()).filter(|&i| dist[i] <= lim).collect()
-}
-
 /// Random subsets tried by [`consensus`], and their size.
-const CONSENSUS_TRIALS: usize = 500;
-const CONSENSUS_SUBSET: usize = MIN_SAMPLES;
+const CONSENSUS_TRIALS: usize = 1000;
+const CONSENSUS_SUBSET: usize = 12;
 /// Samples [`consensus`] scores each candidate on (a fixed stride through larger recordings).
 const CONSENSUS_SCORED: usize = 5000;
 
@@ -547,11 +526,15 @@ fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^ (z >> 31)
     };
-    let stride = n.div_ceil(CONSENSUS_SCORED).max(1);
-    let scored: Vec<Vector3<f64>> = samples
+    let pool = spread_out(samples);
+    if pool.len() < 2 * CONSENSUS_SUBSET {
+        return samples.to_vec();
+    }
+    let stride = pool.len().div_ceil(CONSENSUS_SCORED).max(1);
+    let scored: Vec<Vector3<f64>> = pool
         .iter()
         .step_by(stride)
-        .map(|s| Vector3::from(*s))
+        .map(|&i| Vector3::from(samples[i]))
         .collect();
     let residuals = |l: &Matrix3<f64>, b: &Vector3<f64>, x: &[Vector3<f64>]| -> DVector<f64> {
         DVector::from_iterator(x.len(), x.iter().map(|m| (l * (m - b)).norm() - 1.0))
@@ -562,7 +545,7 @@ fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
     for _ in 0..CONSENSUS_TRIALS {
         chosen.clear();
         while chosen.len() < CONSENSUS_SUBSET {
-            let i = (next() % n as u64) as usize;
+            let i = pool[(next() % pool.len() as u64) as usize];
             if !chosen.contains(&i) {
                 chosen.push(i);
             }
@@ -572,43 +555,110 @@ fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
         let Ok(Some((l, b))) = svd_ellipsoid(&subset) else {
             continue;
         };
-        let score = lsq::robust_scale(&residuals(&l, &b, &scored));
-        if score.is_finite() && best.as_ref().is_none_or(|(s, _, _)| score < *s) {
+        // Scored in the data's units (the relative residual times the ellipsoid's mean radius,
+        // det(L)^(-1/3)): a relative residual favours huge ellipsoids, which a subset holding a
+        // spike gives, with the good samples a small, nearly flat patch of their surface, all
+        // calibrated to about one direction. Such a candidate is no candidate either.
+        let score =
+            lsq::robust_scale(&residuals(&l, &b, &scored)) * l.determinant().abs().powf(-1.0 / 3.0);
+        if score.is_finite()
+            && best.as_ref().is_none_or(|(s, _, _)| score < *s)
+            && direction_spread(scored.iter().map(|m| l * (m - b))) >= MIN_DIRECTION_SPREAD
+        {
             best = Some((score, l, b));
         }
     }
-    let Some((_, l, b)) = best else {
+    let Some((_, mut l, mut b)) = best else {
         return samples.to_vec();
     };
     let all: Vec<Vector3<f64>> = samples.iter().map(|s| Vector3::from(*s)).collect();
-    let r = residuals(&l, &b, &all);
-    let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
-    samples
-        .iter()
-        .zip(r.iter())
-        .filter(|(_, e)| e.abs() <= lim)
-        .map(|(m, _)| *m)
+    let within = |l: &Matrix3<f64>, b: &Vector3<f64>| -> Vec<[f64; 3]> {
+        let r = residuals(l, b, &all);
+        let lim = OUTLIER_SIGMAS * scale_over(&r, &pool);
+        samples
+            .iter()
+            .zip(r.iter())
+            .filter(|(_, e)| e.abs() <= lim)
+            .map(|(m, _)| *m)
+            .collect()
+    };
+    // Concentration steps: the best subset's ellipsoid fits the median well but may be off at
+    // the edges of the data it never saw (a fit through 20 samples of a partial rotation); the
+    // fit through all its inliers is not, and choosing the inliers again from that fit brings
+    // back the good samples the first choice missed.
+    let mut kept = within(&l, &b);
+    for _ in 0..CONCENTRATION_STEPS {
+        let Ok(Some((l2, b2))) = svd_ellipsoid(&kept) else {
+            break;
+        };
+        (l, b) = (l2, b2);
+        let again = within(&l, &b);
+        let done = again.len() == kept.len();
+        kept = again;
+        if done {
+            break;
+        }
+    }
+    kept
+}
+
+/// Cells per axis of the grid [`spread_out`] thins the samples on, over the widest axis's
+/// interquartile range.
+const THIN_CELLS: f64 = 10.0;
+
+/// Indices of one sample per grid cell (the first): the consensus must weigh the rotation's
+/// shape, not where the sensor rested longest. A recording resting in one pose for most of its
+/// length puts most samples on one spot, and any ellipsoid through that spot would have a
+/// median residual of nearly nothing. Spikes keep a cell each, so their share grows a little.
+fn spread_out(samples: &[[f64; 3]]) -> Vec<usize> {
+    let quartiles = |a: usize| {
+        let mut v: Vec<f64> = samples.iter().map(|s| s[a]).collect();
+        v.sort_by(f64::total_cmp);
+        v[3 * v.len() / 4] - v[v.len() / 4]
+    };
+    let cell = (0..3).map(quartiles).fold(0.0, f64::max) / THIN_CELLS;
+    if !(cell > 0.0 && cell.is_finite()) {
+        return (0..samples.len()).collect();
+    }
+    let mut seen = std::collections::HashSet::new();
+    (0..samples.len())
+        .filter(|&i| {
+            // Cells far outside any sensor's range saturate; they stay distinct from the data.
+            let key: [i64; 3] = std::array::from_fn(|a| (samples[i][a] / cell).floor() as i64);
+            seen.insert(key)
+        })
         .collect()
 }
 
-/// √trace of the covariance of the directions of `v` (see [`MIN_DIRECTION_SPREAD`]).
+/// The robust scale of the residuals `r` at the samples `at` (see [`spread_out`]).
+fn scale_over(r: &DVector<f64>, at: &[usize]) -> f64 {
+    lsq::robust_scale(&DVector::from_iterator(at.len(), at.iter().map(|&i| r[i])))
+}
+
+/// Refits of [`consensus`] on its own inliers (it stops earlier once they no longer change).
+const CONCENTRATION_STEPS: usize = 5;
+
+/// √(2 λ₂) of the directions' second moment E[u uᵀ], λ₂ its middle eigenvalue (see
+/// [`MIN_DIRECTION_SPREAD`]). Axial, so that a correction that maps every sample to ± one
+/// vector (rank one) counts as collapsed although its directions average to zero.
 fn direction_spread(v: impl Iterator<Item = Vector3<f64>>) -> f64 {
-    let (mut sum, mut sq, mut n) = (Vector3::zeros(), 0.0, 0.0);
+    let (mut m, mut n) = (Matrix3::zeros(), 0.0);
     for u in v.filter_map(|x| x.try_normalize(f64::MIN_POSITIVE)) {
-        sum += u;
-        sq += 1.0;
+        m += u * u.transpose();
         n += 1.0;
     }
     if n == 0.0 {
         return 0.0;
     }
-    // E|u|² − |E u|² with |u| = 1.
-    (sq / n - (sum / n).norm_squared()).max(0.0).sqrt()
+    let mut e: Vec<f64> = (m / n).symmetric_eigenvalues().iter().copied().collect();
+    e.sort_by(f64::total_cmp);
+    (2.0 * e[1].max(0.0)).sqrt()
 }
 
-/// The default magnetometer fit: robust first, efficient last. Samples far outside the shell
-/// the data lie on ([`SHELL_FACTOR`]) are set aside first; the L1 algebraic LP then gives a start
-/// that the remaining outliers cannot move; a geometric Huber refinement follows; samples whose
+/// The default magnetometer fit: robust first, efficient last. A least-median consensus over
+/// random subsets (scored in the data's units, collapsed candidates refused) picks the samples
+/// that seed the fit, so that no spike, however large, reaches it; the L1 algebraic LP on them
+/// gives a start; a geometric Huber refinement follows; every sample whose
 /// norm residual then exceeds 10 robust standard deviations are set aside too (gross spikes only:
 /// hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good
 /// samples) and a final geometric least-squares refinement on the rest minimises the norm spread
@@ -628,32 +678,29 @@ pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit>
         ))
     };
     let tolerated = |kept: usize| (total - kept) as f64 <= MAX_OUTLIER_FRACTION * total as f64;
-    let shell: Vec<[f64; 3]> = shell_inliers(samples)
-        .into_iter()
-        .map(|i| samples[i])
-        .collect();
-    if !tolerated(shell.len()) {
-        return Err(too_many(shell.len()));
+    // The consensus only seeds the fit: the final cut below looks at every sample again, with
+    // the refined fit. (A cut by distance from the median before any fit would be cheaper, but
+    // a recording that rests in one pose for most of its length has a median distance of a few
+    // noise widths, and such a cut drops the whole rotation.)
+    let seed = consensus(samples);
+    if seed.len() < MIN_SAMPLES {
+        return Err(too_many(seed.len()));
     }
-    let shell = consensus(&shell);
-    if !tolerated(shell.len()) {
-        return Err(too_many(shell.len()));
-    }
-    let start = fit_l1(&shell, field_ut)?;
-    let hub = refine(&shell, &start, Loss::Huber)?;
+    let start = fit_l1(&seed, field_ut)?;
+    let hub = refine(&seed, &start, Loss::Huber)?;
     let c = hub
         .triad
         .correction()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
     let f = field_ut.unwrap_or(1.0);
     let r: DVector<f64> = DVector::from_iterator(
-        shell.len(),
-        shell
+        total,
+        samples
             .iter()
             .map(|m| (c * Vector3::from(*m) - hub.triad.b).norm() / f - 1.0),
     );
-    let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
-    let inliers: Vec<[f64; 3]> = shell
+    let lim = OUTLIER_SIGMAS * scale_over(&r, &spread_out(samples));
+    let inliers: Vec<[f64; 3]> = samples
         .iter()
         .zip(r.iter())
         .filter(|(_, e)| e.abs() <= lim)
@@ -729,9 +776,21 @@ mod tests {
                 }
             }
         }
-        assert!((direction_spread(v.iter().copied()) - 1.0).abs() < 1e-12);
+        assert!((direction_spread(v.iter().copied()) - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
         // What a collapsed correction gives: every sample mapped to nearly one vector.
         let collapsed = v.iter().map(|u| Vector3::new(1.0, 0.0, 0.0) + 1e-3 * u);
         assert!(direction_spread(collapsed) < 1e-2 && MIN_DIRECTION_SPREAD > 1e-2);
+        // And to ± one vector (a rank-one correction), which averages to zero.
+        let signed = v
+            .iter()
+            .map(|u| u[0].signum().max(0.0) * 2.0 - 1.0)
+            .map(|s| Vector3::new(s, 1e-3, 0.0));
+        assert!(direction_spread(signed) < 1e-2);
+        // A full circle (a rotation about one axis only) is not collapsed.
+        let ring = (0..36).map(|k| {
+            let a = f64::from(k) * std::f64::consts::PI / 18.0;
+            Vector3::new(a.cos(), a.sin(), 0.0)
+        });
+        assert!((direction_spread(ring) - 1.0).abs() < 1e-12);
     }
 }

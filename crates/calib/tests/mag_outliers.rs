@@ -131,3 +131,26 @@ fn past_the_tolerated_fraction_the_fit_refuses() {
     let e = mag::fit_robust(&y, None).unwrap_err().to_string();
     assert!(e.contains("gross outliers"), "{e}");
 }
+
+/// A recording that rests in one pose for most of its length (here 1.5 times the rotation's
+/// samples, with the sensor's noise) keeps every rotation sample: no sample of a clean recording
+/// is a gross outlier because most of the others sit in one place.
+#[test]
+fn a_long_rest_in_one_pose_sets_no_rotation_sample_aside() {
+    let x = clean();
+    let mut r = rng(7);
+    let mut y = x.clone();
+    let rest = x[0];
+    for _ in 0..(3 * x.len() / 2) {
+        y.push(std::array::from_fn(|a| {
+            rest[a] + 5.0 * (r.random::<f64>() - 0.5)
+        }));
+    }
+    let fit = mag::fit_robust(&y, None).unwrap();
+    assert!(
+        fit.rejected <= x.len() / 100,
+        "{} of {} set aside",
+        fit.rejected,
+        y.len()
+    );
+}
