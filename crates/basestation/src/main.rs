@@ -2,8 +2,6 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 mod cli;
-mod input;
-mod plot;
 
 use clap::{Parser, Subcommand};
 

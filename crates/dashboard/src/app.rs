@@ -6,13 +6,20 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use daemon::{Daemon, DaemonConfig, Notice, NoticeKind, RecvError, Subscription, Summary};
+use daemon::{
+    Daemon, DaemonConfig, Notice, NoticeKind, RecvError, Subscription, Summary, Tap, TapOptions,
+};
 
 use crate::state::{DashboardState, Sort};
 
 /// Tap updates the dashboard's queue holds: 1 s at the default interval. A window that stalls
 /// longer loses updates (counted and shown), never slows the daemon.
 pub const TAP_QUEUE_LEN: usize = 25;
+/// Most samples one tap update carries per device for the dashboard: 0.8 s at 640 Hz. Simulated
+/// sources and replays hand over about 0.4 s of bytes under one host time, so the daemon's
+/// default bound (0.2 s) would cut half of their samples from the plots and the calibration
+/// wizard. Live receivers deliver ~26 samples per update, far below it.
+pub const TAP_MAX_SAMPLES_PER_DEVICE: u32 = 512;
 /// Notices waiting for the next frame; more are dropped (the summary keeps them all).
 const NOTICE_QUEUE_LEN: usize = 1024;
 /// Frames asked for while the daemon runs, per second (updates come 25 times a second).
@@ -64,6 +71,15 @@ impl Default for Settings {
 impl Settings {
     /// Plot window bounds, s.
     pub const WINDOW_RANGE_S: std::ops::RangeInclusive<f64> = 1.0..=60.0;
+}
+
+/// The tap the dashboard's daemon publishes on (give it to [`DaemonConfig::with_tap`]): the
+/// default interval, [`TAP_MAX_SAMPLES_PER_DEVICE`].
+pub fn tap() -> Tap {
+    Tap::new(TapOptions {
+        max_samples_per_device: TAP_MAX_SAMPLES_PER_DEVICE,
+        ..TapOptions::default()
+    })
 }
 
 /// A daemon run the dashboard watches through its own tap subscription.

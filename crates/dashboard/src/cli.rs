@@ -106,7 +106,8 @@ pub fn config(args: &Args) -> Result<DaemonConfig> {
         sim_truth,
         software: concat!("microimu-dashboard ", env!("CARGO_PKG_VERSION")).to_string(),
         ..DaemonConfig::new(sources)
-    })
+    }
+    .with_tap(crate::app::tap()))
 }
 
 #[cfg(test)]
@@ -127,6 +128,10 @@ mod tests {
         assert!(c.track.is_some());
         assert!(c.sim_truth);
         assert!(c.record.is_none());
+        assert_eq!(
+            c.tap.options().max_samples_per_device,
+            crate::app::TAP_MAX_SAMPLES_PER_DEVICE
+        );
     }
 
     #[test]

@@ -18,7 +18,8 @@ fn a_simulated_walk_reaches_every_view_and_its_end_is_shown() {
         ..DaemonConfig::new(vec!["sim:walk,duration_s=3".parse().unwrap()])
     }
     .tracking(ekf::track::TrackConfig::default())
-    .recording(&rec);
+    .recording(&rec)
+    .with_tap(dashboard::app::tap());
     let live = Live::start(config).unwrap();
     let app = DashboardApp::new(Some(live), Settings::default());
     let mut h = Harness::builder()
