@@ -10,6 +10,7 @@ use daemon::{
     Daemon, DaemonConfig, Notice, NoticeKind, RecvError, Subscription, Summary, Tap, TapOptions,
 };
 
+use crate::replay::Replay;
 use crate::state::{DashboardState, Sort};
 
 /// Tap updates the dashboard's queue holds: 1 s at the default interval. A window that stalls
@@ -212,11 +213,14 @@ pub struct DashboardApp {
     pub settings: Settings,
     /// The daemon it watches (none: fed by [`DashboardApp::ingest`] alone).
     pub live: Option<Live>,
+    /// The recording replayed instead of a daemon (`--open`).
+    pub replay: Option<Replay>,
     /// Where the run came from, for the title (e.g. the sources).
     pub title: String,
     /// Text typed into the table's filter.
     pub filter_text: String,
     applied_dark: Option<bool>,
+    last_frame: Option<Instant>,
 }
 
 impl DashboardApp {
@@ -231,10 +235,20 @@ impl DashboardApp {
             state,
             settings,
             live,
+            replay: None,
             title,
             filter_text: String::new(),
             applied_dark: None,
+            last_frame: None,
         }
+    }
+
+    /// A dashboard replaying `replay` (paused at its start), with `settings`.
+    pub fn replaying(replay: Replay, settings: Settings) -> Self {
+        let mut app = Self::new(None, settings);
+        app.title = format!("replay {}", replay.path.display());
+        app.replay = Some(replay);
+        app
     }
 
     /// Feeds one update directly (tests, benchmarks).
@@ -257,6 +271,18 @@ impl DashboardApp {
         if let Some(live) = &mut self.live {
             live.drain(&mut self.state, now);
         }
+        if let Some(r) = &mut self.replay {
+            if let Some(prev) = self.last_frame {
+                r.advance(now.saturating_duration_since(prev));
+            }
+            if let Some((u, refill)) = r.take_update() {
+                if refill {
+                    self.state.rewind();
+                }
+                self.state.ingest(&u, now);
+            }
+        }
+        self.last_frame = Some(now);
         if self.applied_dark != Some(self.settings.dark) {
             self.applied_dark = Some(self.settings.dark);
             ui.ctx().set_theme(if self.settings.dark {
@@ -268,7 +294,8 @@ impl DashboardApp {
         crate::ui::keys(self, ui);
         crate::ui::show(self, ui, now);
         self.settings.sort = self.state.sort();
-        if self.live.as_ref().is_some_and(Live::running) {
+        let playing = self.replay.as_ref().is_some_and(|r| r.playing);
+        if playing || self.live.as_ref().is_some_and(Live::running) {
             ui.ctx()
                 .request_repaint_after(Duration::from_secs_f64(1.0 / FRAMES_PER_S));
         } else if !self.state.devices().is_empty() {

@@ -29,6 +29,13 @@ pub struct Args {
     /// Without any: sim:walk, tracked.
     #[arg(long = "source")]
     pub sources: Vec<SourceSpec>,
+    /// Replay this recording (MCAP, raw .bin or CSV) with a time slider instead of running the
+    /// daemon.
+    #[arg(long, value_name = "REC.mcap", conflicts_with_all = ["sources", "record", "calibration", "track"])]
+    pub open: Option<PathBuf>,
+    /// With `--open`: the device to replay when the recording holds several (radio address).
+    #[arg(long, requires = "open")]
+    pub device: Option<u8>,
     /// Record everything to this MCAP file (as `basestation run --record`).
     #[arg(long)]
     pub record: Option<PathBuf>,

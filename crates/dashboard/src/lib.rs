@@ -20,6 +20,7 @@ pub mod app;
 pub mod cli;
 pub mod decimate;
 pub mod history;
+pub mod replay;
 pub mod ring;
 pub mod state;
 pub mod synthetic;

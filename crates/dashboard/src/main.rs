@@ -34,6 +34,11 @@ struct Screenshot {
     done: Arc<Mutex<Option<Result<(), String>>>>,
 }
 
+enum Source {
+    Live(Live),
+    Replay(dashboard::replay::Replay),
+}
+
 struct Window {
     app: DashboardApp,
     screenshot: Option<Screenshot>,
@@ -84,8 +89,10 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), Stri
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    let config = cli::config(args)?;
-    let live = Live::start(config).context("starting the daemon")?;
+    let source = match &args.open {
+        Some(path) => Source::Replay(dashboard::replay::Replay::open(path, args.device)?),
+        None => Source::Live(Live::start(cli::config(args)?).context("starting the daemon")?),
+    };
     let screenshot = args.screenshot.clone().map(|path| Screenshot {
         path,
         after: Duration::from_secs_f64(args.after.max(0.0)),
@@ -114,8 +121,16 @@ fn run(args: &Args) -> Result<ExitCode> {
                 .filter(|_| persist && !reset)
                 .and_then(|s| eframe::get_value::<Settings>(s, SETTINGS_KEY))
                 .unwrap_or_default();
+            let app = match source {
+                Source::Live(live) => DashboardApp::new(Some(live), settings),
+                Source::Replay(mut r) => {
+                    // A screenshot of a replay shows it playing.
+                    r.playing = !persist;
+                    DashboardApp::replaying(r, settings)
+                }
+            };
             Ok(Box::new(Window {
-                app: DashboardApp::new(Some(live), settings),
+                app,
                 screenshot,
                 persist,
             }))

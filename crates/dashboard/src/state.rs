@@ -445,6 +445,13 @@ impl DashboardState {
         self.newest_t = None;
     }
 
+    /// Starts the plots, tracks and link history over (a replay's head went back): the next
+    /// update refills them. The table and the selection stay.
+    pub fn rewind(&mut self) {
+        self.clear_histories();
+        self.link.clear();
+    }
+
     // --- table ---
 
     /// The table's order.

@@ -13,7 +13,12 @@ use crate::app::{DashboardApp, Settings};
 
 /// Draws every view of `app` into `ui`.
 pub fn show(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
-    egui::Panel::top("top").show(ui, |ui| top_bar(app, ui, now));
+    egui::Panel::top("top").show(ui, |ui| {
+        top_bar(app, ui, now);
+        if app.replay.is_some() {
+            replay_bar(app, ui);
+        }
+    });
     if app.settings.show_link {
         egui::Panel::bottom("link")
             .resizable(true)
@@ -41,6 +46,48 @@ pub fn show(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
     });
 }
 
+/// Play/pause, the time slider (scrub) and the speed of a replay.
+fn replay_bar(app: &mut DashboardApp, ui: &mut egui::Ui) {
+    let Some(r) = &mut app.replay else {
+        return;
+    };
+    ui.horizontal(|ui| {
+        if ui
+            .button(if r.playing { "Pause replay" } else { "Play" })
+            .on_hover_text("play / pause the recording (Space)")
+            .clicked()
+        {
+            r.toggle_playing();
+        }
+        let mut p = r.position_s();
+        let duration = r.duration_s();
+        ui.spacing_mut().slider_width = (ui.available_width() - 380.0).max(200.0);
+        let slider = ui
+            .add(
+                egui::Slider::new(&mut p, 0.0..=duration)
+                    .max_decimals(2)
+                    .suffix(" s")
+                    .text("time"),
+            )
+            .on_hover_text("drag to scrub through the recording");
+        if slider.changed() {
+            r.seek(p);
+            ui.ctx().request_repaint();
+        }
+        egui::ComboBox::from_label("speed")
+            .selected_text(format!("{}x", r.speed))
+            .show_ui(ui, |ui| {
+                for s in crate::replay::SPEEDS {
+                    ui.selectable_value(&mut r.speed, s, format!("{s}x"));
+                }
+            });
+        ui.label(format!("{} samples", r.len()));
+        for w in &r.warnings {
+            ui.label(RichText::new(w).color(ui.visuals().warn_fg_color));
+        }
+    });
+}
+
 fn top_bar(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
     ui.horizontal_wrapped(|ui| {
         ui.strong("microimu");
@@ -49,6 +96,7 @@ fn top_bar(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
             Some(l) if l.error.is_some() => ("failed", ui.visuals().error_fg_color),
             Some(_) => ("run ended", ui.visuals().warn_fg_color),
             None if app.state.ended => ("run ended", ui.visuals().warn_fg_color),
+            None if app.replay.is_some() => ("replay", ui.visuals().selection.stroke.color),
             None => ("no daemon", ui.visuals().weak_text_color()),
         };
         ui.label(RichText::new(text).color(color));
@@ -116,7 +164,7 @@ fn top_bar(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
         }
         ui.menu_button("Keys", |ui| {
             for (k, what) in [
-                ("Space", "pause / resume the plots"),
+                ("Space", "pause / resume the plots (a replay: play / pause)"),
                 ("C", "clear the plots and tracks"),
                 ("+ / −", "longer / shorter window"),
                 ("1 … 5", "devices, sensors, trajectory, orientation, link"),
@@ -140,7 +188,10 @@ pub fn keys(app: &mut DashboardApp, ui: &mut egui::Ui) {
     let pressed = |k: Key| ctx.input(|i| i.key_pressed(k) && !i.modifiers.command);
     let s = &mut app.settings;
     if pressed(Key::Space) {
-        app.state.set_paused(!app.state.paused());
+        match &mut app.replay {
+            Some(r) => r.toggle_playing(),
+            None => app.state.set_paused(!app.state.paused()),
+        }
     }
     if pressed(Key::C) {
         app.state.clear_histories();
