@@ -138,6 +138,31 @@ pub fn fit_with_noise(
     fit_impl(x, targets, loss, Some(noise))
 }
 
+/// Which of the nine parameters observations `x` (e.g. the static-pose means captured so far,
+/// nominal scale) can determine, judged at the nominal model (unit scale, no coupling, no
+/// offset) with true norms `targets`. Unlike [`fit`] it takes any number of observations (a fit
+/// needs ten), so that a calibration in progress can say what its next poses must excite.
+pub fn observability_at_nominal(x: &[[f64; 3]], targets: &[f64]) -> Result<Observability> {
+    if x.len() != targets.len() {
+        return Err(Error::Invalid(
+            "observations and targets differ in length".into(),
+        ));
+    }
+    crate::error::check_finite("observations", x)?;
+    let xs: Vec<Vector3<f64>> = x.iter().map(|v| Vector3::from(*v)).collect();
+    let prob = NormProblem { x: &xs, t: targets };
+    // Rows past the observations stay zero: with fewer observations than parameters the
+    // missing directions show as zero singular values.
+    let mut jac = DMatrix::zeros(xs.len().max(PARAM_NAMES.len()), PARAM_NAMES.len());
+    let mut r = DVector::zeros(xs.len());
+    prob.eval(&nominal(), &mut r, Some(&mut jac));
+    Ok(observability::analyse(
+        &jac,
+        &PARAM_NAMES,
+        &[true; PARAM_NAMES.len()],
+    ))
+}
+
 fn fit_impl(
     x: &[[f64; 3]],
     targets: &[f64],
@@ -297,6 +322,44 @@ pub fn leave_one_out_rms(x: &[[f64; 3]], targets: &[f64], loss: Loss) -> Result<
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn observability_at_nominal_names_what_the_poses_so_far_cannot_determine() {
+        let g = 9.81;
+        let faces: Vec<[f64; 3]> = (0..3)
+            .flat_map(|a| {
+                [1.0, -1.0].map(|s| {
+                    let mut v = [0.0; 3];
+                    v[a] = s * g;
+                    v
+                })
+            })
+            .collect();
+        let t = |n: usize| vec![g; n];
+        // One pose: almost nothing.
+        let one = super::observability_at_nominal(&faces[..1], &t(1)).unwrap();
+        assert!(one.unobservable.len() >= 5, "{one:?}");
+        // The six faces: scales and offsets, but no coupling (each face excites one axis).
+        let six = super::observability_at_nominal(&faces, &t(6)).unwrap();
+        for name in &six.unobservable {
+            assert!(name.contains("non-orthogonality"), "{six:?}");
+        }
+        assert!(!six.unobservable.is_empty());
+        // With edges on a 45° block every parameter is determined.
+        let h = g / 2f64.sqrt();
+        let mut all = faces.clone();
+        all.extend([
+            [h, h, 0.0],
+            [h, 0.0, h],
+            [0.0, h, h],
+            [-h, h, 0.0],
+            [h, 0.0, -h],
+            [0.0, -h, h],
+        ]);
+        let twelve = super::observability_at_nominal(&all, &t(12)).unwrap();
+        assert!(twelve.unobservable.is_empty(), "{twelve:?}");
+        assert!(super::observability_at_nominal(&all, &t(3)).is_err());
+    }
+
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_distr::StandardNormal;

@@ -12,6 +12,7 @@ use daemon::{
 
 use crate::replay::Replay;
 use crate::state::{DashboardState, Sort};
+use crate::wizard::Wizard;
 
 /// Tap updates the dashboard's queue holds: 1 s at the default interval. A window that stalls
 /// longer loses updates (counted and shown), never slows the daemon.
@@ -102,11 +103,17 @@ pub struct Live {
 
 impl Live {
     /// Starts the daemon of `config`, subscribed before its first byte.
-    pub fn start(mut config: DaemonConfig) -> Result<Self> {
+    pub fn start(config: DaemonConfig) -> Result<Self> {
+        Self::start_with_queue(config, TAP_QUEUE_LEN)
+    }
+
+    /// As [`Live::start`], with a tap queue of `queue_len` updates (tests that run a simulation
+    /// faster than real time and must not lose any; a window uses [`TAP_QUEUE_LEN`]).
+    pub fn start_with_queue(mut config: DaemonConfig, queue_len: usize) -> Result<Self> {
         let (tx, notices) = sync_channel(NOTICE_QUEUE_LEN);
         let dropped = Arc::new(std::sync::atomic::AtomicU64::new(0));
         config.on_notice = Some(notice_sender(tx, dropped.clone()));
-        let sub = config.tap.subscribe_with_queue(TAP_QUEUE_LEN);
+        let sub = config.tap.subscribe_with_queue(queue_len);
         let sources = config.sources.iter().map(ToString::to_string).collect();
         let record = config.record.clone();
         let daemon = Daemon::start(config)?;
@@ -156,10 +163,15 @@ impl Live {
 
     /// Hands what came since the last frame to `state`: at most a queue's worth of updates, so
     /// a frame never chases a daemon that publishes faster than it draws.
-    fn drain(&mut self, state: &mut DashboardState, now: Instant) {
+    fn drain(&mut self, state: &mut DashboardState, mut wizard: Option<&mut Wizard>, now: Instant) {
         for _ in 0..TAP_QUEUE_LEN {
             match self.sub.try_recv() {
-                Ok(u) => state.ingest(&u, now),
+                Ok(u) => {
+                    if let Some(w) = wizard.as_deref_mut() {
+                        w.ingest(&u);
+                    }
+                    state.ingest(&u, now);
+                }
                 Err(RecvError::Empty) => break,
                 Err(RecvError::Ended) => {
                     self.finish();
@@ -213,6 +225,8 @@ pub struct DashboardApp {
     pub settings: Settings,
     /// The daemon it watches (none: fed by [`DashboardApp::ingest`] alone).
     pub live: Option<Live>,
+    /// The calibration wizard, while open.
+    pub wizard: Option<Wizard>,
     /// The recording replayed instead of a daemon (`--open`).
     pub replay: Option<Replay>,
     /// Where the run came from, for the title (e.g. the sources).
@@ -236,6 +250,7 @@ impl DashboardApp {
             settings,
             live,
             replay: None,
+            wizard: None,
             title,
             filter_text: String::new(),
             applied_dark: None,
@@ -269,7 +284,10 @@ impl DashboardApp {
     /// One frame as of `now` (tests pass their own clock for stale devices).
     pub fn show_at(&mut self, ui: &mut egui::Ui, now: Instant) {
         if let Some(live) = &mut self.live {
-            live.drain(&mut self.state, now);
+            live.drain(&mut self.state, self.wizard.as_mut(), now);
+        }
+        if let Some(w) = &mut self.wizard {
+            w.analyse_if_due();
         }
         if let Some(r) = &mut self.replay {
             if let Some(prev) = self.last_frame {

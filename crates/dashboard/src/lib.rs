@@ -25,6 +25,7 @@ pub mod ring;
 pub mod state;
 pub mod synthetic;
 pub mod ui;
+pub mod wizard;
 
 pub use app::{DashboardApp, Live, Settings};
 pub use state::DashboardState;

@@ -4,6 +4,7 @@ mod devices;
 mod link;
 mod motion;
 mod sensors;
+pub mod wizard;
 
 use std::time::Instant;
 
@@ -44,6 +45,7 @@ pub fn show(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
             ui.weak("Sensor plots hidden (press 2 or the Sensors toggle).");
         }
     });
+    wizard::show(app, ui);
 }
 
 /// Play/pause, the time slider (scrub) and the speed of a replay.
@@ -83,7 +85,7 @@ fn replay_bar(app: &mut DashboardApp, ui: &mut egui::Ui) {
             });
         ui.label(format!("{} samples", r.len()));
         for w in &r.warnings {
-            ui.label(RichText::new(w).color(ui.visuals().warn_fg_color));
+            ui.label(RichText::new(drawable(ui, w)).color(ui.visuals().warn_fg_color));
         }
     });
 }
@@ -162,6 +164,15 @@ fn top_bar(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
         {
             live.stop();
         }
+        if app.replay.is_none()
+            && !app.state.devices().is_empty()
+            && ui
+                .selectable_label(app.wizard.is_some(), "Calibrate")
+                .on_hover_text("calibration wizard for the selected device (W)")
+                .clicked()
+        {
+            wizard::toggle(app);
+        }
         ui.menu_button("Keys", |ui| {
             for (k, what) in [
                 ("Space", "pause / resume the plots (a replay: play / pause)"),
@@ -172,11 +183,37 @@ fn top_bar(app: &mut DashboardApp, ui: &mut egui::Ui, now: Instant) {
                 ("A", "select every device shown"),
                 ("Esc", "clear the selection"),
                 ("T", "light / dark theme"),
+                ("W", "calibration wizard"),
             ] {
                 ui.label(format!("{k}: {what}"));
             }
         });
     });
+}
+
+/// `text` (from a library, written for a terminal) with what egui's default fonts cannot draw
+/// spelled in ASCII: arrows, norm bars; anything else missing becomes `?`.
+pub(crate) fn drawable(ui: &egui::Ui, text: &str) -> String {
+    let font = egui::TextStyle::Body.resolve(ui.style());
+    ui.ctx().fonts_mut(|f| {
+        let mut out = String::with_capacity(text.len());
+        for c in text.chars() {
+            if c.is_ascii() || f.has_glyph(&font, c) {
+                out.push(c);
+            } else {
+                out.push_str(match c {
+                    '\u{2192}' => "->",
+                    '\u{2016}' => "|",
+                    '\u{2212}' => "-",
+                    '\u{207b}' => "^-",
+                    '\u{00b9}' => "1",
+                    '\u{00b2}' => "^2",
+                    _ => "?",
+                });
+            }
+        }
+        out
+    })
 }
 
 /// Keyboard shortcuts (not while a text field has the keyboard).
@@ -225,6 +262,9 @@ pub fn keys(app: &mut DashboardApp, ui: &mut egui::Ui) {
     if pressed(Key::T) {
         s.dark = !s.dark;
     }
+    if pressed(Key::W) && app.replay.is_none() {
+        wizard::toggle(app);
+    }
     if pressed(Key::A) {
         app.state.select_all_shown();
     }
@@ -245,6 +285,7 @@ mod tests {
             include_str!("sensors.rs"),
             include_str!("motion.rs"),
             include_str!("link.rs"),
+            include_str!("wizard.rs"),
         ];
         let ctx = egui::Context::default();
         let mut out = ctx.run_ui(Default::default(), |_| {});
