@@ -83,6 +83,45 @@ fn run(case: &Case) {
     );
 }
 
+/// Resident set size of this process, MiB (Linux; `None` elsewhere).
+fn rss_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = s
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Memory over a 10-minute run of 16 devices at 640 Hz, all plotted: the rings stop growing
+/// once the longest window (and the link history) is full.
+fn memory() {
+    let mut fleet = Fleet::new(16, 640.0);
+    let t0 = Instant::now();
+    let mut app = DashboardApp::new(None, Settings::default());
+    app.ingest(&fleet.next_update(), t0);
+    app.state.select_all_shown();
+    let updates_per_min = (60.0 / fleet.interval_s) as u64;
+    let mut at = Vec::new();
+    for k in 1..=(10 * updates_per_min) {
+        app.ingest(&fleet.next_update(), t0 + Duration::from_millis(40 * k));
+        if k % (2 * updates_per_min) == 0 {
+            at.push(format!(
+                "{} min {:.0} MiB",
+                k / updates_per_min,
+                rss_mib().unwrap_or(f64::NAN)
+            ));
+        }
+    }
+    println!(
+        "memory, 16 devices all plotted, 10 min at 640 Hz: {}",
+        at.join(", ")
+    );
+}
+
 fn main() {
     // `cargo test --benches` runs this too: one short case then.
     let quick = std::env::args().any(|a| a == "--test" || a == "--list");
@@ -111,4 +150,5 @@ fn main() {
     ] {
         run(&case);
     }
+    memory();
 }

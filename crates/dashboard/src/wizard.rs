@@ -235,6 +235,8 @@ impl Wizard {
                 }
             }
             Step::Mag => {
+                // The tap shows the device's last reading per update (25 a second beside a
+                // 10 Hz magnetometer): a reading equal to the one before is taken for the same.
                 if let Some(m) = d.mag_ut
                     && self.last_mag != Some(m)
                     && self.mag.len() < MAX_MAG_READINGS

@@ -232,3 +232,88 @@ fn the_calibrate_button_opens_the_wizard_on_the_selected_device_and_captures() {
     h.run();
     assert!(h.state().wizard.is_none(), "W closes the wizard");
 }
+
+#[test]
+fn the_magnetometer_step_writes_what_calibrate_mag_fits_on_the_same_readings() {
+    // The simulated rotation in a clean field, decoded by the daemon; its readings reach the
+    // wizard one per tap update, as a live run delivers them (10 Hz beside 25 updates a second).
+    let config = DaemonConfig::new(vec!["sim:mag-rotation".parse().unwrap()]).collecting();
+    let summary = daemon::run(
+        config,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .unwrap();
+    let rec = &summary.collected[0].recording;
+    let [mx, my, mz] = rec.require3(["mx", "my", "mz"]).unwrap();
+    let readings: Vec<[f64; 3]> = (0..mx.len())
+        .filter(|&i| mx[i].is_finite())
+        .map(|i| [mx[i], my[i], mz[i]])
+        .collect();
+    assert!(readings.len() > 200, "{} readings", readings.len());
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cal.toml");
+    let template = (*Fleet::new(1, 640.0).next_update()).clone();
+    let mut app = DashboardApp::new(None, Settings::default());
+    app.ingest(&std::sync::Arc::new(template.clone()), Instant::now());
+    app.state.select_only(0);
+    let mut h = Harness::builder()
+        .with_size([1500.0, 940.0])
+        .build_ui_state(|ui, app: &mut DashboardApp| app.show(ui), app);
+    h.run();
+    h.key_press(egui::Key::W);
+    h.run();
+    h.state_mut().wizard.as_mut().unwrap().out = out.clone();
+    h.get_by_label("2 Magnetometer").click();
+    h.run();
+    h.get_by_label("Start capture").click();
+    h.run();
+    for (k, m) in readings.iter().enumerate() {
+        let mut u = template.clone();
+        u.seq = k as u64 + 1;
+        u.samples.clear();
+        u.devices[0].mag_ut = Some(*m);
+        h.state_mut().wizard.as_mut().unwrap().ingest(&u);
+        if k % 100 == 0 {
+            h.step();
+        }
+    }
+    h.run();
+    let w = h.state().wizard.as_ref().unwrap();
+    // A reading equal to the one before is taken for the same (the tap shows each device's
+    // last reading per update).
+    let distinct = 1 + readings.windows(2).filter(|r| r[0] != r[1]).count();
+    assert_eq!(w.mag_readings(), distinct);
+    // The live fit shows the field norm's spread falling.
+    let (before, after) = w.mag_spread.unwrap();
+    assert!(after < 0.2 * before, "{before} → {after}");
+    assert!(h.query_by_label_contains("field norm spread").is_some());
+    h.get_by_label("Fit and write magnetometer").click();
+    h.run();
+    let w = h.state().wizard.as_ref().unwrap();
+    let written = w.result.clone().unwrap().unwrap();
+    assert!(
+        written.summary.starts_with("mag (Robust)"),
+        "{}",
+        written.summary
+    );
+
+    let csv = dir.path().join("readings.csv");
+    w.mag_recording().write_csv(&csv).unwrap();
+    let cli_out = dir.path().join("cli.toml");
+    offline::calibrate::calibrate_file(
+        Kind::Mag,
+        &csv,
+        &cli_out,
+        &CalibrateOptions::default(),
+        &mut offline::notice::ignore,
+    )
+    .unwrap();
+    let a = read(&out).mag.unwrap();
+    let b = read(&cli_out).mag.unwrap();
+    assert_eq!(a.s, b.s);
+    assert_eq!(a.b, b.b);
+    assert_eq!(a.table3, b.table3);
+    assert_eq!(a.provenance.samples, distinct);
+    assert!(read(&out).accel.is_none(), "only [mag] was written");
+}
