@@ -235,6 +235,8 @@ pub struct DashboardApp {
     pub filter_text: String,
     applied_dark: Option<bool>,
     last_frame: Option<Instant>,
+    /// The IMU plots' decimation, kept between frames per plotted device.
+    pub(crate) imu_curves: std::collections::HashMap<u32, crate::decimate::Incremental<8>>,
 }
 
 impl DashboardApp {
@@ -255,6 +257,7 @@ impl DashboardApp {
             filter_text: String::new(),
             applied_dark: None,
             last_frame: None,
+            imu_curves: std::collections::HashMap::new(),
         }
     }
 

@@ -81,6 +81,14 @@ pub struct DeviceHistory {
     /// Horizontal path over the poses received, m.
     pub path_xy_m: f64,
     last_pose: Option<(f64, f64, bool)>,
+    epoch: u64,
+}
+
+/// A new value for every history made or cleared, so that what is drawn from one knows when to
+/// start over.
+fn next_epoch() -> u64 {
+    static EPOCH: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    EPOCH.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl DeviceHistory {
@@ -98,7 +106,14 @@ impl DeviceHistory {
             steps: Ring::new(STEPS_KEPT),
             path_xy_m: 0.0,
             last_pose: None,
+            epoch: next_epoch(),
         }
+    }
+
+    /// Changes whenever the samples are dropped (or the history is new): caches of what was
+    /// drawn from it start over.
+    pub fn epoch(&self) -> u64 {
+        self.epoch
     }
 
     /// Adds a sample (ignored if it goes back in time: the rings stay sorted).
@@ -159,5 +174,6 @@ impl DeviceHistory {
         self.steps.clear();
         self.path_xy_m = 0.0;
         self.last_pose = None;
+        self.epoch = next_epoch();
     }
 }

@@ -5,7 +5,7 @@ use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 use crate::app::DashboardApp;
-use crate::decimate::{Columns, min_max};
+use crate::decimate::{Columns, Incremental, min_max};
 use crate::history::DeviceHistory;
 use crate::ui::devices::device_color;
 
@@ -98,11 +98,16 @@ pub fn show(app: &mut DashboardApp, ui: &mut egui::Ui) {
         count: width,
         origin: newest,
     };
-    let mut curves: Vec<Curves> = plotted
-        .iter()
-        .filter_map(|&i| Some((i, app.state.history(i)?)))
-        .map(|(i, h)| decimate(i, h, cols))
-        .collect();
+    let dt = window / width as f64;
+    app.imu_curves.retain(|d, _| plotted.contains(d));
+    let mut curves: Vec<Curves> = Vec::with_capacity(plotted.len());
+    for &i in &plotted {
+        let Some(h) = app.state.history(i) else {
+            continue;
+        };
+        let inc = app.imu_curves.entry(i).or_default();
+        curves.push(decimate(i, h, cols, dt, inc));
+    }
     let shown: Vec<usize> = (0..4).filter(|&k| app.settings.sensors[k]).collect();
     if shown.is_empty() {
         ui.weak("Every plot is off.");
@@ -200,21 +205,26 @@ fn norm(v: [f32; 3]) -> f64 {
     (x * x + y * y + z * z).sqrt()
 }
 
-/// One pass over the window's samples for the eight IMU curves, one over the readings for the
-/// six others.
-fn decimate(device: u32, h: &DeviceHistory, cols: Columns) -> Curves {
+/// The eight IMU curves from the columns kept between frames (only the samples since the last
+/// frame are read), one pass over the readings for the six others.
+fn decimate(
+    device: u32,
+    h: &DeviceHistory,
+    cols: Columns,
+    dt: f64,
+    inc: &mut Incremental<8>,
+) -> Curves {
     let mut imu: [Vec<[f64; 2]>; 8] = Default::default();
     let mut aux: [Vec<[f64; 2]>; 6] = Default::default();
     let f = |v: [f32; 3]| v.map(f64::from);
-    min_max(
-        h.imu.since(cols.t0).map(|p| {
+    inc.update(dt, h.epoch(), cols.t0, |from| {
+        h.imu.since(from).map(|p| {
             let [ax, ay, az] = f(p.accel);
             let [gx, gy, gz] = f(p.gyro);
             (p.t, [ax, ay, az, norm(p.accel), gx, gy, gz, norm(p.gyro)])
-        }),
-        cols,
-        &mut imu,
-    );
+        })
+    });
+    inc.output(cols.t0, cols.origin, &mut imu);
     min_max(
         h.aux.since(cols.t0).map(|p| {
             let [mx, my, mz] = f(p.mag_ut);
