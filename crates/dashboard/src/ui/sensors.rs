@@ -91,7 +91,11 @@ pub fn show(app: &mut DashboardApp, ui: &mut egui::Ui) {
         );
     }
     let window = app.settings.window_s;
-    let width = ui.available_width().max(50.0) as usize;
+    // Columns of one pixel for up to four overlaid devices; beyond, 2–4 pixels wide (every
+    // extreme is still drawn; a pixel each is more than an overlay of 16 curves can show, and
+    // drawing them was most of the frame).
+    let px_per_column = plotted.len().div_ceil(4).clamp(1, 4);
+    let width = (ui.available_width().max(50.0) as usize / px_per_column).max(10);
     let cols = Columns {
         t0: newest - window,
         t1: newest + 1e-9,
