@@ -247,7 +247,8 @@ mod tests {
             let k0 = (t0 / dt).floor() as i64;
             let mut want = [Vec::new(), Vec::new()];
             for (c, curve) in want.iter_mut().enumerate() {
-                let mut cols: Vec<(i64, (f64, f64), (f64, f64))> = Vec::new();
+                type Point = (f64, f64);
+                let mut cols: Vec<(i64, Point, Point)> = Vec::new();
                 for &(t, ys) in avail {
                     let k = (t / dt).floor() as i64;
                     if k < k0 {

@@ -35,8 +35,8 @@ struct Screenshot {
 }
 
 enum Source {
-    Live(Live),
-    Replay(dashboard::replay::Replay),
+    Live(Box<Live>),
+    Replay(Box<dashboard::replay::Replay>),
 }
 
 struct Window {
@@ -90,8 +90,13 @@ fn save_png(path: &std::path::Path, image: &egui::ColorImage) -> Result<(), Stri
 
 fn run(args: &Args) -> Result<ExitCode> {
     let source = match &args.open {
-        Some(path) => Source::Replay(dashboard::replay::Replay::open(path, args.device)?),
-        None => Source::Live(Live::start(cli::config(args)?).context("starting the daemon")?),
+        Some(path) => Source::Replay(Box::new(dashboard::replay::Replay::open(
+            path,
+            args.device,
+        )?)),
+        None => Source::Live(Box::new(
+            Live::start(cli::config(args)?).context("starting the daemon")?,
+        )),
     };
     let screenshot = args.screenshot.clone().map(|path| Screenshot {
         path,
@@ -122,11 +127,11 @@ fn run(args: &Args) -> Result<ExitCode> {
                 .and_then(|s| eframe::get_value::<Settings>(s, SETTINGS_KEY))
                 .unwrap_or_default();
             let app = match source {
-                Source::Live(live) => DashboardApp::new(Some(live), settings),
+                Source::Live(live) => DashboardApp::new(Some(*live), settings),
                 Source::Replay(mut r) => {
                     // A screenshot of a replay shows it playing.
                     r.playing = !persist;
-                    DashboardApp::replaying(r, settings)
+                    DashboardApp::replaying(*r, settings)
                 }
             };
             Ok(Box::new(Window {

@@ -72,7 +72,7 @@ impl Fleet {
                     ],
                     gyro_radps: [0.5 * ph.cos(), 2.0 * ph.sin(), 0.2 * (0.5 * ph).sin()],
                 });
-                if self.pose_every > 0 && index % u64::from(self.pose_every) == 0 {
+                if self.pose_every > 0 && index.is_multiple_of(u64::from(self.pose_every)) {
                     let r = 5.0 + f64::from(d);
                     let a = t * 0.2;
                     poses.push(TapPose {

@@ -94,6 +94,9 @@ fn an_mcap_opens_and_the_time_slider_scrubs_both_ways() {
         h.step();
     }
     let after = h.state().app.replay.as_ref().unwrap().position_s();
+    // The magnetometer and temperatures follow the head (one reading a frame).
+    let aux = &h.state().app.state.history(0).unwrap().aux;
+    assert!(aux.len() >= 5 && aux.iter().all(|a| a.mag_ut.iter().all(|m| m.is_finite())));
     assert!((after - before - 0.5).abs() < 1e-9, "{before} → {after}");
     // Space pauses; the head stays.
     h.key_press(egui::Key::Space);
