@@ -80,7 +80,7 @@ fn an_mcap_opens_and_the_time_slider_scrubs_both_ways() {
         "{back}"
     );
 
-    // Play at 2x: 0.25 s of the window's clock moves the head 0.5 s.
+    // Play at 2x: 5 frames 37 ms apart move the head 0.37 s (to positions that are not round).
     h.get_by_label("speed").click();
     h.run();
     h.get_by_label("2x").click();
@@ -90,14 +90,28 @@ fn an_mcap_opens_and_the_time_slider_scrubs_both_ways() {
     assert!(h.state().app.replay.as_ref().unwrap().playing);
     let before = h.state().app.replay.as_ref().unwrap().position_s();
     for _ in 0..5 {
-        h.state_mut().now += Duration::from_millis(50);
+        h.state_mut().now += Duration::from_millis(37);
         h.step();
     }
     let after = h.state().app.replay.as_ref().unwrap().position_s();
+    // Playing goes on from where it was: nothing was refilled (the link history keeps every
+    // frame's point since the last scrub), and every sample up to the head is shown.
+    let app = &h.state().app;
+    assert!(
+        app.state.link.len() >= 5,
+        "{} link points",
+        app.state.link.len()
+    );
+    let shown = app.state.history(0).unwrap().imu.len();
+    assert!((newest(app) - after).abs() < 2.0 / 640.0, "{}", newest(app));
+    assert!(
+        (after * 640.0 * 0.97..=after * 640.0 + 1.0).contains(&(shown as f64)),
+        "{shown}"
+    );
     // The magnetometer and temperatures follow the head (one reading a frame).
     let aux = &h.state().app.state.history(0).unwrap().aux;
     assert!(aux.len() >= 5 && aux.iter().all(|a| a.mag_ut.iter().all(|m| m.is_finite())));
-    assert!((after - before - 0.5).abs() < 1e-9, "{before} → {after}");
+    assert!((after - before - 0.37).abs() < 1e-9, "{before} → {after}");
     // Space pauses; the head stays.
     h.key_press(egui::Key::Space);
     h.run();

@@ -67,6 +67,9 @@ fn replay_bar(app: &mut DashboardApp, ui: &mut egui::Ui) {
         let slider = ui
             .add(
                 egui::Slider::new(&mut p, 0.0..=duration)
+                    // Clamping (and so rounding) the head every frame would move it back a
+                    // little each time: a scrub back, refilling the plots at every frame.
+                    .clamping(egui::SliderClamping::Edits)
                     .max_decimals(2)
                     .suffix(" s")
                     .text("time"),
