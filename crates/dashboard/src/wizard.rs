@@ -113,7 +113,8 @@ pub struct Wizard {
     pub accel_progress: AccelProgress,
     /// Residual RMS after each analysis: (collected seconds, m/s²), to show it falling.
     pub residual_history: Vec<[f64; 2]>,
-    /// The live magnetometer fit's norm spread (std/mean of ‖M'‖) before and after, if any.
+    /// The live magnetometer fit (algebraic, SVD): RMS of ‖M‖/F − 1 over the readings before
+    /// (F their mean norm) and after it, if there is one yet.
     pub mag_spread: Option<(f64, f64)>,
     /// Tap updates lost while capturing (samples missing from the capture).
     pub updates_lost: u64,

@@ -284,10 +284,10 @@ fn the_magnetometer_step_writes_what_calibrate_mag_fits_on_the_same_readings() {
     // last reading per update).
     let distinct = 1 + readings.windows(2).filter(|r| r[0] != r[1]).count();
     assert_eq!(w.mag_readings(), distinct);
-    // The live fit shows the field norm's spread falling.
+    // The live fit shows the field norm's residual falling.
     let (before, after) = w.mag_spread.unwrap();
     assert!(after < 0.2 * before, "{before} → {after}");
-    assert!(h.query_by_label_contains("field norm spread").is_some());
+    assert!(h.query_by_label_contains("field norm residual").is_some());
     h.get_by_label("Fit and write magnetometer").click();
     h.run();
     let w = h.state().wizard.as_ref().unwrap();

@@ -199,7 +199,7 @@ fn mag(w: &mut Wizard, ui: &mut egui::Ui) {
     ui.label(format!("{} magnetometer readings", w.mag_readings()));
     if let Some((before, after)) = w.mag_spread {
         ui.label(format!(
-            "field norm spread (std/mean): {:.2} % nominal, {:.2} % fitted",
+            "field norm residual (RMS of |M|/F - 1): {:.2} % nominal, {:.2} % fitted",
             100.0 * before,
             100.0 * after
         ));
