@@ -172,6 +172,23 @@ mod tests {
     }
 
     #[test]
+    fn open_replays_a_file_alone() {
+        let args = Args::parse_from(["microimu-dashboard", "--open", "run.mcap", "--device", "3"]);
+        assert_eq!(args.open.as_deref(), Some(std::path::Path::new("run.mcap")));
+        assert_eq!(args.device, Some(3));
+        for other in [
+            &["--source", "sim:walk"][..],
+            &["--record", "x.mcap"],
+            &["--track"],
+        ] {
+            let mut v = vec!["microimu-dashboard", "--open", "run.mcap"];
+            v.extend_from_slice(other);
+            assert!(Args::try_parse_from(v).is_err(), "{other:?} with --open");
+        }
+        assert!(Args::try_parse_from(["microimu-dashboard", "--device", "3"]).is_err());
+    }
+
+    #[test]
     fn sizes_parse_and_bad_ones_say_why() {
         assert_eq!(parse_size("800x600"), Ok((800.0, 600.0)));
         assert!(parse_size("800").unwrap_err().contains("WIDTHxHEIGHT"));
