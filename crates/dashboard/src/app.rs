@@ -20,7 +20,9 @@ pub const TAP_QUEUE_LEN: usize = 25;
 /// Most samples one tap update carries per device for the dashboard: 0.8 s at 640 Hz. Simulated
 /// sources and replays hand over about 0.4 s of bytes under one host time, so the daemon's
 /// default bound (0.2 s) would cut half of their samples from the plots and the calibration
-/// wizard. Live receivers deliver ~26 samples per update, far below it.
+/// wizard. Live receivers deliver ~26 samples per update, far below it. What a stalled window
+/// holds is bounded by [`TAP_QUEUE_LEN`] updates: about 50 MB at a thousand live devices
+/// (26 samples of 80 bytes each per update), at most 41 KB per device and update.
 pub const TAP_MAX_SAMPLES_PER_DEVICE: u32 = 512;
 /// Notices waiting for the next frame; more are dropped (the summary keeps them all).
 const NOTICE_QUEUE_LEN: usize = 1024;
