@@ -42,6 +42,18 @@ impl Daemon {
     /// [`Daemon::start`] with a stop flag of the caller's (e.g. set by its Ctrl-C handler; the
     /// library installs no signal handler). The run sets it too when it ends.
     pub fn start_with_stop(config: DaemonConfig, stop: Arc<AtomicBool>) -> Result<Self> {
+        if let Some(record) = &config.record {
+            // Creating the recording truncates it: a replayed file must not be its own output.
+            let replayed: Vec<&std::path::Path> = config
+                .sources
+                .iter()
+                .filter_map(|s| match s {
+                    SourceSpec::File(p) => Some(p.as_path()),
+                    _ => None,
+                })
+                .collect();
+            recording::output::check_outputs(&replayed, &[record])?;
+        }
         let session = SessionInfo::now(config.software.clone(), config.label());
         let cal_meta = config
             .calibration

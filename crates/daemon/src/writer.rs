@@ -139,7 +139,7 @@ pub struct Writer {
 /// still at once (ZUPT on every sample) processing can take the whole core for a few seconds,
 /// and the queue is what carries the recording through such a peak without dropping. Memory is
 /// only taken while a backlog lasts. At 1.5 s (256 batches) a thousand devices left messages
-/// unrecorded in runs whose average load fitted the core (BENCHMARKS.md, session 8).
+/// unrecorded in runs whose average load fitted the core (BENCHMARKS.md, history).
 const QUEUE_BATCHES: usize = 640;
 
 /// The queue's room, ops (approximate: a batch handed over at a tick may hold fewer).

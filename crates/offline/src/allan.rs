@@ -5,12 +5,11 @@
 //! size. MCAP recordings and raw streams are decoded first and then go through the same rate
 //! inference and gap policy ([`crate::series`]).
 
-use std::io::Write;
 use std::path::Path;
 
 use allan::analysis::{NoiseModel, Options, analyse as analyse_curve};
 use allan::{Phase, edf, params};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use serde::Serialize;
 
 pub use allan::{Curve, Deviation, NoiseParams, Point, TauGrid};
@@ -367,27 +366,25 @@ fn fmt_opt(v: Option<f64>) -> String {
 
 /// Writes the table `column,tau,m,n,deviation,lo,hi` (τ in s, deviation in column units).
 pub fn write_table(path: &Path, result: &AllanResult) -> Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "column,tau,m,n,deviation,lo,hi")?;
-    for r in &result.columns {
-        for p in &r.table.points {
-            writeln!(
-                w,
-                "{},{:.9e},{},{},{:.9e},{},{}",
-                r.name,
-                p.tau,
-                p.m,
-                p.n,
-                p.dev,
-                fmt_opt(p.lo),
-                fmt_opt(p.hi)
-            )?;
+    recording::output::write_with(path, |w| {
+        writeln!(w, "column,tau,m,n,deviation,lo,hi")?;
+        for r in &result.columns {
+            for p in &r.table.points {
+                writeln!(
+                    w,
+                    "{},{:.9e},{},{},{:.9e},{},{}",
+                    r.name,
+                    p.tau,
+                    p.m,
+                    p.n,
+                    p.dev,
+                    fmt_opt(p.lo),
+                    fmt_opt(p.hi)
+                )?;
+            }
         }
-    }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    })?;
     Ok(())
 }
 
@@ -445,7 +442,7 @@ pub fn summary_json(result: &AllanResult) -> Result<String> {
 /// Writes [`summary_json`] to `path`.
 pub fn write_summary(path: &Path, result: &AllanResult) -> Result<()> {
     let text = summary_json(result)?;
-    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+    Ok(recording::output::write_bytes(path, text.as_bytes())?)
 }
 
 #[cfg(test)]

@@ -184,9 +184,10 @@ pub fn apply_file(
     opts: &ApplyOptions,
     notify: Notify,
 ) -> Result<Applied> {
+    recording::output::check_outputs(&[cal, input], &[out])?;
     let file = crate::calfile::read(cal)?;
     let rec = crate::input::read(input, &InputOptions::default(), notify)?;
     let applied = apply(&file, cal, rec, input, opts, notify)?;
-    crate::calfile::write_csv_atomic(&applied.recording, out)?;
+    applied.recording.write_csv(out)?;
     Ok(applied)
 }

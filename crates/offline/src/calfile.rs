@@ -33,36 +33,11 @@ pub fn write(path: &Path, cal: &CalibrationFile) -> Result<()> {
     write_atomic(path, text.as_bytes())
 }
 
-/// The temporary file beside `path` that an atomic write goes through.
-fn temporary(path: &Path) -> std::path::PathBuf {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    dir.join(format!(".{name}.tmp{}", std::process::id()))
-}
-
-/// Writes `bytes` to `path` through a temporary file in the same directory and a rename, so a
-/// failure never leaves a half-written file.
+/// Writes `bytes` to `path` whole (`recording::output::write_bytes`: a regular file through a
+/// synced temporary file and a rename, a device or FIFO in place), so a failure never leaves a
+/// half-written file under the final name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temporary(path);
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))?;
-    Ok(())
-}
-
-/// Writes `rec` as CSV to `path` through a temporary file and a rename (so the output may be
-/// the input itself).
-pub fn write_csv_atomic(rec: &recording::Recording, path: &Path) -> Result<()> {
-    let tmp = temporary(path);
-    rec.write_csv(&tmp)?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    Ok(recording::output::write_bytes(path, bytes)?)
 }
 
 #[cfg(test)]

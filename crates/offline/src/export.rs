@@ -18,6 +18,7 @@ pub fn export(
     device: Option<u8>,
     notify: Notify,
 ) -> Result<Recording> {
+    recording::output::check_outputs(&[input], &[out])?;
     let rec = crate::input::read_mcap(input, receiver, device, notify)?;
     rec.write_csv(out)?;
     Ok(rec)

@@ -3,26 +3,14 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use recording::mcap::{self as rmcap, RecorderOptions, RecoverReport};
 
 /// Rebuilds a valid, indexed MCAP file at `out` from whatever of `input` is readable. Refuses
 /// to write over the input (which the rebuild would truncate before reading it).
 pub fn recover(input: &Path, out: &Path) -> Result<RecoverReport> {
-    if same_file(input, out) {
-        bail!(
-            "{}: --out must differ from the input (recover never overwrites its input)",
-            out.display()
-        );
-    }
+    recording::output::check_outputs(&[input], &[out])?;
     Ok(rmcap::recover(input, out, &RecorderOptions::default())?)
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    }
 }
 
 #[cfg(test)]
@@ -36,7 +24,12 @@ mod tests {
         std::fs::write(&p, b"not yet an mcap").unwrap();
         let same = dir.path().join(".").join("a.mcap");
         let e = recover(&p, &same).unwrap_err();
-        assert!(e.to_string().contains("must differ"), "{e}");
+        assert!(e.to_string().contains("same file as the input"), "{e}");
+        assert_eq!(std::fs::read(&p).unwrap(), b"not yet an mcap");
+        // A hard link is the same file too.
+        let link = dir.path().join("b.mcap");
+        std::fs::hard_link(&p, &link).unwrap();
+        assert!(recover(&p, &link).is_err());
         assert_eq!(std::fs::read(&p).unwrap(), b"not yet an mcap");
     }
 }

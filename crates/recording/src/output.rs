@@ -48,6 +48,26 @@ pub fn ensure_not_input(output: &Path, inputs: &[&Path]) -> Result<(), Error> {
     Ok(())
 }
 
+/// Everything a command checks about its outputs before any work: each can be written
+/// ([`ensure_writable`]), none is one of the `inputs` ([`ensure_not_input`]), and no two name the
+/// same file (`--out x --plot x` would leave only the last one written).
+pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), Error> {
+    for (k, out) in outputs.iter().enumerate() {
+        ensure_writable(out)?;
+        ensure_not_input(out, inputs)?;
+        for other in &outputs[..k] {
+            if other == out || same_file(other, out) {
+                return Err(Error::new(ErrorKind::Io(format!(
+                    "is given for two outputs (also as {}); give each output its own path",
+                    other.display()
+                )))
+                .at(out));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks, before the work, that `path` can be written: its directory exists and it is not a
 /// directory. Commands call it for every output (plots and reports too) so that a bad path fails
 /// at once instead of after the main output was written.
@@ -158,6 +178,28 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn check_outputs_refuses_an_input_a_missing_directory_and_one_file_twice() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.csv");
+        fs::write(&input, "t\n0\n").unwrap();
+        let spelled = dir.path().join(".").join("in.csv");
+        let e = check_outputs(&[&input], &[&spelled])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("same file as the input"), "{e}");
+        let a = dir.path().join("a.csv");
+        let e = check_outputs(&[&input], &[&a, &a]).unwrap_err().to_string();
+        assert!(e.contains("two outputs"), "{e}");
+        let nowhere = dir.path().join("no/such/dir/x.csv");
+        let e = check_outputs(&[&input], &[&nowhere])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("does not exist"), "{e}");
+        check_outputs(&[&input], &[&a, &dir.path().join("b.png")]).unwrap();
+        assert_eq!(fs::read_to_string(&input).unwrap(), "t\n0\n");
+    }
 
     #[test]
     fn an_output_that_is_an_input_is_refused_under_any_spelling() {

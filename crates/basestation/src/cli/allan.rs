@@ -145,6 +145,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
         },
         input: Default::default(),
     };
+    let outputs: Vec<&std::path::Path> = [Some(&a.out), a.summary.as_ref(), a.plot.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    recording::output::check_outputs(&[&a.input], &outputs)?;
     let mut bars = Bars::new(a.quiet, &a.input.display().to_string());
     let series = offline::allan::load(&a.input, &opts, &mut bars, &mut |n| eprintln!("{n}"))?;
     bars.read_done();

@@ -182,6 +182,9 @@ pub fn tool() -> String {
 /// Runs `basestation calibrate`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let opts = options(&args);
+    if let Some(report) = &args.report {
+        recording::output::check_outputs(&[&args.input], &[&args.out, report])?;
+    }
     let c = lib::calibrate_file(args.kind.into(), &args.input, &args.out, &opts, &mut |n| {
         eprintln!("{n}")
     })?;

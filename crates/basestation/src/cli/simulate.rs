@@ -77,8 +77,24 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let sc = lib::scenario(scenario, a.seed, &a.sets)?;
     let exp = &sc.experiment;
 
-    let create = |p: &Path| File::create(p).with_context(|| format!("creating {}", p.display()));
     let truth_path = sibling(out, ".truth.csv");
+    let params_path = sibling(out, ".params.toml");
+    let scen_path = sibling(out, ".scenario.toml");
+    let scenario_file = Path::new(scenario);
+    let inputs: Vec<&Path> = scenario_file
+        .is_file()
+        .then_some(scenario_file)
+        .into_iter()
+        .collect();
+    let mut outputs = vec![
+        out,
+        truth_path.as_path(),
+        params_path.as_path(),
+        scen_path.as_path(),
+    ];
+    outputs.extend(a.raw.as_deref());
+    recording::output::check_outputs(&inputs, &outputs)?;
+    let create = |p: &Path| File::create(p).with_context(|| format!("creating {}", p.display()));
     let mut truth = BufWriter::with_capacity(1 << 16, create(&truth_path)?);
     lib::write_truth_header(&mut truth, exp)?;
     let mut raw = a
@@ -134,12 +150,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     rec.write_csv(out)
         .with_context(|| format!("writing {}", out.display()))?;
 
-    let params_path = sibling(out, ".params.toml");
-    std::fs::write(&params_path, lib::params_toml(exp)?)
-        .with_context(|| format!("writing {}", params_path.display()))?;
-    let scen_path = sibling(out, ".scenario.toml");
-    std::fs::write(&scen_path, lib::scenario_toml(exp)?)
-        .with_context(|| format!("writing {}", scen_path.display()))?;
+    recording::output::write_bytes(&params_path, lib::params_toml(exp)?.as_bytes())?;
+    recording::output::write_bytes(&scen_path, lib::scenario_toml(exp)?.as_bytes())?;
 
     let stats = sim.stats;
     eprintln!(

@@ -127,6 +127,21 @@ fn options(args: &Args) -> TrackOptions {
 pub fn run(args: Args) -> Result<ExitCode> {
     let opts = options(&args);
     let cfg = offline::track::config(&opts)?;
+    let inputs: Vec<&Path> = [
+        Some(&args.input),
+        args.calibration.as_ref(),
+        args.reference.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|p| p.as_path())
+    .collect();
+    let outputs: Vec<&Path> = [Some(&args.out), args.plot.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    recording::output::check_outputs(&inputs, &outputs)?;
     let notify = &mut |n: offline::Notice| eprintln!("{n}");
     let rec = offline::input::read(&args.input, &InputOptions::default(), notify)?;
     let cal = args

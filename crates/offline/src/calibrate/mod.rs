@@ -270,6 +270,8 @@ pub fn calibrate_file(
     opts: &CalibrateOptions,
     notify: Notify,
 ) -> Result<Calibration> {
+    // The calibration file `out` may exist: it is merged into, through a temporary file.
+    recording::output::check_outputs(&[input], &[out])?;
     let mut cal = crate::calfile::read_or_new(out)?;
     let rec = crate::input::read(input, &InputOptions::default(), notify)?;
     let c = calibrate(kind, &rec, input, &cal, out, opts, notify)?;
