@@ -117,7 +117,7 @@ fn a_calibration_that_matches_no_column_is_an_error_after_its_notes() {
 }
 
 #[test]
-fn apply_file_replaces_its_output_atomically_even_over_its_input() {
+fn apply_file_refuses_its_input_as_output_and_writes_a_new_file_whole() {
     let dir = tempfile::tempdir().unwrap();
     let t = Triad {
         s: Matrix3::from_diagonal_element(2.0),
@@ -131,27 +131,40 @@ fn apply_file_replaces_its_output_atomically_even_over_its_input() {
     std::fs::write(&cal_path, cal.to_toml().unwrap()).unwrap();
     let rec_path = dir.path().join("rec.csv");
     imu_recording([4.0, 2.0, 2.0]).write_csv(&rec_path).unwrap();
+    let before = std::fs::read(&rec_path).unwrap();
+    let e = apply::apply_file(
+        &cal_path,
+        &rec_path,
+        &dir.path().join(".").join("rec.csv"),
+        &ApplyOptions::default(),
+        &mut quiet(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("same file as the input"), "{e}");
+    assert_eq!(std::fs::read(&rec_path).unwrap(), before);
+    let out = dir.path().join("out.csv");
     apply::apply_file(
         &cal_path,
         &rec_path,
-        &rec_path,
+        &out,
         &ApplyOptions::default(),
         &mut quiet(),
     )
     .unwrap();
-    let back = offline::input::read_csv(&rec_path, None).unwrap();
+    let back = offline::input::read_csv(&out, None).unwrap();
     // A' = S⁻¹ A − B = (2, 1, 1) − (1, 0, 0).
     assert_eq!(back.column("ax").unwrap()[0], 1.0);
     assert_eq!(back.column("ay").unwrap()[0], 1.0);
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
-        2,
+        3,
         "no temporary file left"
     );
     let e = apply::apply_file(
         &dir.path().join("missing.toml"),
         &rec_path,
-        &rec_path,
+        &out,
         &ApplyOptions::default(),
         &mut quiet(),
     )
