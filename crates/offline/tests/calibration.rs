@@ -249,6 +249,32 @@ fn gyro_temperature_drift_follows_the_unit() {
     let Section::Temp(TempSensor::Gyro, sec) = &c.section else {
         panic!("a [temp.gyro] section");
     };
+    // The simulator's own file, as it is: the rows before the first reading are skipped, said
+    // so, and the fit is the one on the rest.
+    let whole = calibrate::calibrate(
+        Kind::Temp,
+        full,
+        Path::new("climate"),
+        &CalibrationFile::default(),
+        Path::new("cal.toml"),
+        &opts,
+        &mut quiet(),
+    )
+    .unwrap();
+    assert!(first > 0);
+    assert!(
+        whole.summary.contains(&format!(
+            "{first} rows before the first temperature reading skipped"
+        )),
+        "{}",
+        whole.summary
+    );
+    let Section::Temp(TempSensor::Gyro, again) = &whole.section else {
+        panic!("a [temp.gyro] section");
+    };
+    for tc in [20.0, 35.0, 50.0] {
+        assert_eq!(again.bias(tc).0, sec.bias(tc).0);
+    }
     // The spline at each row's diode temperature against the unit's true static output there.
     let unit = &sc.experiment.params.gyro;
     let (t, temp) = (rec.column("t").unwrap(), rec.column("temp").unwrap());

@@ -26,7 +26,12 @@ pub fn temperature(
     if let Some(fs) = opts.full_scale {
         check_full_scale(&v, fs, "sensor")?;
     }
-    let f = temp_fit::fit(t, &v, sensor == TempSensor::Accel).map_err(|e| lib_err(e, input))?;
+    // A recording starts before its first temperature reading (the CC430's diode comes at
+    // 10 Hz, the IMU at 640 Hz): those rows have an empty temperature cell and say nothing about
+    // drift. Rows without a reading after the first one are kept, so that the fit refuses them.
+    let first = t.iter().position(|x| x.is_finite()).unwrap_or(t.len());
+    let (t, v) = (&t[first..], &v[first..]);
+    let f = temp_fit::fit(t, v, sensor == TempSensor::Accel).map_err(|e| lib_err(e, input))?;
     let unit = if sensor == TempSensor::Gyro {
         "rad/s"
     } else {
@@ -54,7 +59,11 @@ pub fn temperature(
             .collect::<Vec<_>>(),
         before,
         after
-    );
+    ) + &if first > 0 {
+        format!(" ({first} rows before the first temperature reading skipped)")
+    } else {
+        String::new()
+    };
     let sec = TempSection {
         model: match sensor {
             TempSensor::Gyro => "O(T) = B + C(T) (eq. 1): raw output at rest = f(T), a cubic B-spline per axis in sensor output units; apply: Ω ← Ω − f(T) before eq. (7) is inverted".into(),
