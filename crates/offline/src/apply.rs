@@ -55,12 +55,15 @@ pub fn correct(sec: &TriadSection, v: &mut [[f64; 3]]) -> Result<()> {
 pub struct ApplyOptions {
     /// Temperature column (°C) for the drift correction.
     pub temp_column: String,
+    /// How [`apply_file`] reads its input (foreign units of a CSV file).
+    pub input: InputOptions,
 }
 
 impl Default for ApplyOptions {
     fn default() -> Self {
         Self {
             temp_column: columns::TEMP.into(),
+            input: InputOptions::default(),
         }
     }
 }
@@ -186,7 +189,7 @@ pub fn apply_file(
 ) -> Result<Applied> {
     recording::output::check_outputs(&[cal, input], &[out])?;
     let file = crate::calfile::read(cal)?;
-    let rec = crate::input::read(input, &InputOptions::default(), notify)?;
+    let rec = crate::input::read(input, &opts.input, notify)?;
     let applied = apply(&file, cal, rec, input, opts, notify)?;
     applied.recording.write_csv(out)?;
     Ok(applied)

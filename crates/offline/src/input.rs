@@ -72,8 +72,72 @@ pub fn read(path: &Path, opts: &InputOptions, notify: Notify) -> Result<Recordin
     match format {
         Format::Mcap => read_mcap(path, opts.receiver, opts.device, notify),
         Format::Bin => read_bin(path, opts.device),
-        Format::Csv => read_csv(path, opts.units.as_deref()),
+        Format::Csv => {
+            let rec = read_csv(path, opts.units.as_deref())?;
+            if opts.units.is_none() {
+                for n in unit_hints(&rec) {
+                    notify(Notice::warning(format!("{}: {n}", path.display())));
+                }
+            }
+            Ok(rec)
+        }
     }
+}
+
+/// Largest rate any MEMS gyroscope measures, rad/s (2000 °/s full scale is 34.9 rad/s):
+/// larger values are degrees per second read as radians.
+pub const GYRO_PLAUSIBLE_MAX: f64 = 40.0;
+
+/// What the data of a recording read as SI say about their units, as sentences naming the fix:
+/// accelerometer norms near 1 (g, not m/s²), gyroscope rates beyond any sensor's range (°/s,
+/// not rad/s), time steps a thousand times the stated rate's (ms, not s). Empty when nothing
+/// looks wrong.
+pub fn unit_hints(rec: &Recording) -> Vec<String> {
+    let mut out = Vec::new();
+    let median = |mut v: Vec<f64>| -> Option<f64> {
+        v.retain(|x| x.is_finite());
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
+    };
+    if let Ok([x, y, z]) = rec.require3(recording::columns::ACCEL) {
+        let norms = (0..x.len()).map(|i| (x[i] * x[i] + y[i] * y[i] + z[i] * z[i]).sqrt());
+        if let Some(m) = median(norms.collect())
+            && (0.5..2.0).contains(&m)
+        {
+            out.push(format!(
+                "the accelerometer's median norm is {m:.3}, about 1: the values look like g, not m/s² (give --units g)"
+            ));
+        }
+    }
+    if let Ok([x, y, z]) = rec.require3(recording::columns::GYRO) {
+        let max = x
+            .iter()
+            .chain(y)
+            .chain(z)
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        if max > GYRO_PLAUSIBLE_MAX {
+            out.push(format!(
+                "the gyroscope reaches {max:.1}, beyond any MEMS gyroscope's range in rad/s ({GYRO_PLAUSIBLE_MAX}): the values look like °/s (give --units deg/s)"
+            ));
+        }
+    }
+    if let (Ok(t), Some(rate)) = (
+        rec.require(recording::columns::T),
+        rec.meta("rate_hz").and_then(|r| r.parse::<f64>().ok()),
+    ) && rate > 0.0
+        && let Some(dt) = median(t.windows(2).map(|w| w[1] - w[0]).collect())
+        && dt > 100.0 / rate
+    {
+        out.push(format!(
+            "time steps of {dt:.4} against a stated rate of {rate} Hz ({:.4} s): the time stamps look like milliseconds (give them in s, or --units t=ms when the file is in ms)",
+            1.0 / rate
+        ));
+    }
+    out
 }
 
 /// Reads a CSV recording, converting foreign units (`g,deg/s,mG`) on import.

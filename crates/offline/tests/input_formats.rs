@@ -125,3 +125,80 @@ fn a_damaged_mcap_is_read_as_far_as_possible_with_a_warning() {
     let e = input::read_mcap(&full, 2, None, &mut quiet()).unwrap_err();
     assert!(e.to_string().contains("no receiver 2"), "{e}");
 }
+
+/// A file in g, °/s and milliseconds reads to the SI recording with `--units g,deg/s,ms`; read
+/// without, it gets a warning per quantity that names the fix.
+#[test]
+fn foreign_units_convert_on_import_and_are_detected_when_not_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, all) = sim("static", 5, &["duration_s=2", "channel.loss=0"]);
+    let si = &all.simulated.recording;
+    let mut foreign = recording::Recording::new();
+    for (k, v) in si.meta_pairs() {
+        foreign.set_meta(k, v.as_str());
+    }
+    let scale = |name: &str| match name {
+        "t" => 1e3,
+        "ax" | "ay" | "az" => 1.0 / 9.80665,
+        "gx" | "gy" | "gz" => 180.0 / std::f64::consts::PI,
+        _ => 1.0,
+    };
+    let names = ["t", "ax", "ay", "az", "gx", "gy", "gz"];
+    for name in names {
+        let v = si
+            .column(name)
+            .unwrap()
+            .iter()
+            .map(|x| x * scale(name))
+            .collect();
+        foreign.push_column(name, v).unwrap();
+    }
+    let path = dir.path().join("foreign.csv");
+    foreign.write_csv(&path).unwrap();
+    let opts = InputOptions {
+        units: Some("g,deg/s,ms".into()),
+        ..Default::default()
+    };
+    let mut notices = Vec::new();
+    let back = input::read(&path, &opts, &mut |n| notices.push(n.to_string())).unwrap();
+    assert!(notices.is_empty(), "{notices:?}");
+    for name in names {
+        for (a, b) in back
+            .column(name)
+            .unwrap()
+            .iter()
+            .zip(si.column(name).unwrap())
+        {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "{name}: {a} vs {b}"
+            );
+        }
+    }
+    input::read(&path, &InputOptions::default(), &mut |n| {
+        notices.push(n.to_string())
+    })
+    .unwrap();
+    let all = notices.join("\n");
+    assert!(all.contains("--units g"), "{all}");
+    assert!(all.contains("milliseconds"), "{all}");
+    // Rates in °/s during motion exceed any gyroscope's range in rad/s.
+    let mut spun = foreign.clone();
+    let gz: Vec<f64> = spun
+        .remove_column("gz")
+        .unwrap()
+        .iter()
+        .map(|_| 300.0)
+        .collect();
+    spun.push_column("gz", gz).unwrap();
+    let hints = input::unit_hints(&spun);
+    assert!(
+        hints.iter().any(|h| h.contains("--units deg/s")),
+        "{hints:?}"
+    );
+    assert!(
+        input::unit_hints(si).is_empty(),
+        "{:?}",
+        input::unit_hints(si)
+    );
+}

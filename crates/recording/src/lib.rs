@@ -23,7 +23,7 @@ pub use error::{Error, ErrorKind};
 pub use read::{HEADERLESS_SINGLE, ReadOptions};
 pub use recording::Recording;
 pub use stream::CsvStream;
-pub use units::{AccelUnit, GyroUnit, MagUnit, Units};
+pub use units::{AccelUnit, GyroUnit, MagUnit, TimeUnit, Units};
 
 /// Column names with a defined meaning and unit (docs/FORMATS.md).
 pub mod columns {

@@ -39,7 +39,20 @@ pub enum MagUnit {
     Gauss,
 }
 
-/// The units of a foreign file's sensor columns; the default is the format's own SI units.
+/// Unit of the time column `t` in a foreign file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TimeUnit {
+    /// Seconds (the format's unit).
+    #[default]
+    Second,
+    /// Milliseconds.
+    MilliSecond,
+    /// Microseconds.
+    MicroSecond,
+}
+
+/// The units of a foreign file's sensor and time columns; the default is the format's own SI
+/// units.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Units {
     /// Unit of `ax ay az`.
@@ -48,13 +61,16 @@ pub struct Units {
     pub gyro: GyroUnit,
     /// Unit of `mx my mz`.
     pub mag: MagUnit,
+    /// Unit of `t`.
+    pub time: TimeUnit,
 }
 
 impl Units {
     /// Parses a comma-separated list such as `g,deg/s,mG` or `accel=g,gyro=deg/s,mag=gauss`.
     ///
-    /// Each item names a unit (`m/s2`, `g`, `rad/s`, `deg/s`, `uT`, `nT`, `mG`, `G`/`gauss`);
-    /// the bare `g` means standard gravities and `G` gauss, as in common logger headers.
+    /// Each item names a unit (`m/s2`, `g`, `rad/s`, `deg/s`, `uT`, `nT`, `mG`, `G`/`gauss`,
+    /// and for the time column `s`, `ms`, `us`/`µs`); the bare `g` means standard gravities and
+    /// `G` gauss, as in common logger headers.
     pub fn parse(spec: &str) -> Result<Self, Error> {
         let mut units = Units::default();
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -64,7 +80,7 @@ impl Units {
             };
             let bad = || {
                 Error::new(ErrorKind::BadUnits(format!(
-                    "unknown unit {item:?} (known: m/s2, g, rad/s, deg/s, uT, nT, mG, gauss)"
+                    "unknown unit {item:?} (known: m/s2, g, rad/s, deg/s, uT, nT, mG, gauss; time: s, ms, us)"
                 )))
             };
             let accel = match value {
@@ -84,9 +100,17 @@ impl Units {
                 "G" | "gauss" | "Gs" => Some(MagUnit::Gauss),
                 _ => None,
             };
+            let time = match value {
+                "s" => Some(TimeUnit::Second),
+                "ms" => Some(TimeUnit::MilliSecond),
+                "us" | "µs" => Some(TimeUnit::MicroSecond),
+                _ => None,
+            };
             match key.as_deref() {
                 None => {
-                    if let Some(a) = accel {
+                    if let Some(t) = time {
+                        units.time = t;
+                    } else if let Some(a) = accel {
                         units.accel = a;
                     } else if let Some(g) = gyro {
                         units.gyro = g;
@@ -99,9 +123,10 @@ impl Units {
                 Some("accel" | "acc" | "a") => units.accel = accel.ok_or_else(bad)?,
                 Some("gyro" | "gyr" | "w") => units.gyro = gyro.ok_or_else(bad)?,
                 Some("mag" | "m") => units.mag = mag.ok_or_else(bad)?,
+                Some("t" | "time") => units.time = time.ok_or_else(bad)?,
                 Some(k) => {
                     return Err(Error::new(ErrorKind::BadUnits(format!(
-                        "unknown sensor {k:?} (use accel=, gyro=, mag=)"
+                        "unknown sensor {k:?} (use accel=, gyro=, mag=, t=)"
                     ))));
                 }
             }
@@ -126,6 +151,11 @@ impl Units {
                 MagUnit::MilliGauss => 0.1,
                 MagUnit::Gauss => 100.0,
             },
+            "t" => match self.time {
+                TimeUnit::Second => 1.0,
+                TimeUnit::MilliSecond => 1e-3,
+                TimeUnit::MicroSecond => 1e-6,
+            },
             _ => 1.0,
         }
     }
@@ -134,6 +164,14 @@ impl Units {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn time_stamps_in_ms_and_us_convert_to_s() {
+        assert_eq!(Units::parse("g,ms").unwrap().factor("t"), 1e-3);
+        assert_eq!(Units::parse("t=us").unwrap().factor("t"), 1e-6);
+        assert_eq!(Units::parse("deg/s").unwrap().factor("t"), 1.0);
+        assert!(Units::parse("t=g").is_err());
+    }
 
     #[test]
     fn parses_shorthand_and_keyed_forms() {

@@ -16,6 +16,10 @@ use offline::series::{GapOptions, GapPolicy};
 pub struct Args {
     /// Recording (CSV; MCAP through the common loader). Any single numeric column works too.
     input: PathBuf,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    units: Option<String>,
     /// Columns to analyse (default: gx,gy,gz,ax,ay,az that are present, else the only non-`t`
     /// column).
     #[arg(long, value_delimiter = ',')]
@@ -143,7 +147,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
             policy,
             max_fill: a.max_fill,
         },
-        input: Default::default(),
+        input: offline::input::InputOptions {
+            units: a.units.clone(),
+            ..Default::default()
+        },
     };
     let outputs: Vec<&std::path::Path> = [Some(&a.out), a.summary.as_ref(), a.plot.as_ref()]
         .into_iter()

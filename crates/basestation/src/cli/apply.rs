@@ -27,12 +27,20 @@ pub struct Args {
     /// Temperature column for the drift correction.
     #[arg(long, default_value = "temp")]
     pub temp_column: String,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    pub units: Option<String>,
 }
 
 /// Runs `basestation apply`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let opts = ApplyOptions {
         temp_column: args.temp_column.clone(),
+        input: offline::input::InputOptions {
+            units: args.units.clone(),
+            ..Default::default()
+        },
     };
     let applied = offline::apply::apply_file(&args.cal, &args.input, &args.out, &opts, &mut |n| {
         eprintln!("{n}")

@@ -108,6 +108,10 @@ pub struct Args {
     kind: Kind,
     /// Recording (CSV; MCAP through the common loader).
     input: PathBuf,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    units: Option<String>,
     /// Calibration file to create or update (only this sensor's section changes).
     #[arg(short, long)]
     out: PathBuf,
@@ -171,6 +175,10 @@ fn options(args: &Args) -> CalibrateOptions {
         temp_column: args.temp_column.clone(),
         sensor: args.sensor.map(Into::into),
         tool: tool(),
+        input: offline::input::InputOptions {
+            units: args.units.clone(),
+            ..Default::default()
+        },
     }
 }
 

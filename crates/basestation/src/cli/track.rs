@@ -47,6 +47,10 @@ pub struct Args {
     /// Recording with t, ax ay az (m/s²), gx gy gz (rad/s), optionally mx my mz (µT) and a
     /// reference trajectory x y z (m).
     input: PathBuf,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    units: Option<String>,
     /// Calibration file (`basestation calibrate`) applied to the sensor columns first.
     #[arg(long)]
     calibration: Option<PathBuf>,
@@ -143,7 +147,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
         .collect();
     recording::output::check_outputs(&inputs, &outputs)?;
     let notify = &mut |n: offline::Notice| eprintln!("{n}");
-    let rec = offline::input::read(&args.input, &InputOptions::default(), notify)?;
+    let input_opts = InputOptions {
+        units: args.units.clone(),
+        ..Default::default()
+    };
+    let rec = offline::input::read(&args.input, &input_opts, notify)?;
     let cal = args
         .calibration
         .as_deref()

@@ -158,6 +158,8 @@ pub struct CalibrateOptions {
     pub sensor: Option<TempSensor>,
     /// Recorded in the section's provenance as the tool that made it.
     pub tool: String,
+    /// How [`calibrate_file`] reads its input (foreign units of a CSV file).
+    pub input: InputOptions,
 }
 
 impl Default for CalibrateOptions {
@@ -173,6 +175,7 @@ impl Default for CalibrateOptions {
             temp_column: recording::columns::TEMP.into(),
             sensor: None,
             tool: format!("microimu offline {}", env!("CARGO_PKG_VERSION")),
+            input: Default::default(),
         }
     }
 }
@@ -273,7 +276,7 @@ pub fn calibrate_file(
     // The calibration file `out` may exist: it is merged into, through a temporary file.
     recording::output::check_outputs(&[input], &[out])?;
     let mut cal = crate::calfile::read_or_new(out)?;
-    let rec = crate::input::read(input, &InputOptions::default(), notify)?;
+    let rec = crate::input::read(input, &opts.input, notify)?;
     let c = calibrate(kind, &rec, input, &cal, out, opts, notify)?;
     c.merge_into(&mut cal);
     crate::calfile::write(out, &cal)?;
