@@ -28,6 +28,17 @@ fn ok_with_stderr(cmd: &mut Command) -> (String, String) {
     (stdout, stderr)
 }
 
+/// Runs `cmd`, asserts that it failed with exit status 1, returns (stdout, stderr).
+fn failed_with_stderr(cmd: &mut Command) -> (String, String) {
+    let out = cmd.output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    );
+    assert_eq!(out.status.code(), Some(1), "{cmd:?}\n{stdout}\n{stderr}");
+    (stdout, stderr)
+}
+
 /// Rows of a CSV file (comment lines skipped), header first.
 fn rows(p: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(p)
@@ -220,7 +231,7 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
     // the write fails with EFBIG as on a full disk); the walk needs about 2.5 MB.
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("full.mcap");
-    let (stdout, stderr) = ok_with_stderr(
+    let (stdout, stderr) = failed_with_stderr(
         Command::new("sh")
             .arg("-c")
             .arg(r#"trap '' XFSZ; ulimit -f 512; exec "$0" "$@""#)
@@ -230,6 +241,10 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
     );
     assert!(stderr.contains("recording stopped"), "{stderr}");
     assert!(stdout.contains("STOPPED EARLY"), "{stdout}");
+    assert!(
+        stderr.contains("error: the recording stopped early"),
+        "{stderr}"
+    );
     // Decoding and tracking went on to the end of the walk (42,848 samples reach the daemon on
     // the default channel; the tracker's poses cover all of them).
     let tracked = stdout
@@ -256,7 +271,7 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
 fn a_disk_that_fails_only_at_the_end_still_reports_the_recording_stopped_early() {
     // A one-second run fits in the first chunk, so nothing reaches /dev/full until the
     // recording is finished: the failure comes after every hand-over succeeded.
-    let stdout = ok(bin().args([
+    let (stdout, _) = failed_with_stderr(bin().args([
         "run",
         "--source",
         "sim:static,duration_s=1",

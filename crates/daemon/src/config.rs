@@ -117,6 +117,11 @@ pub struct DaemonConfig {
     pub sim_progress: Option<SimProgressFn>,
     /// The live tap; subscribe to it before or after the start.
     pub tap: Tap,
+    /// Wait for sources that cannot be opened at the start (a receiver not plugged in yet, a
+    /// server not up yet) and retry them with backoff, instead of failing the start. Errors
+    /// that no retry can cure (a directory, not a serial port, an address that cannot be
+    /// bound, a file that is not a recording) fail the start either way.
+    pub wait_for_sources: bool,
 }
 
 impl DaemonConfig {
@@ -139,6 +144,7 @@ impl DaemonConfig {
             sim_truth: false,
             sim_progress: None,
             tap: Tap::default(),
+            wait_for_sources: false,
         }
     }
 

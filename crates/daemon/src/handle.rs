@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use crossbeam_channel::Receiver;
 use recording::mcap::SessionInfo;
 
@@ -189,15 +189,23 @@ fn spawn_readers(feed: &Feed, config: &DaemonConfig) -> Result<Readers> {
         let f = feed.clone();
         let h = match spec.clone() {
             SourceSpec::Serial { path, baud } => {
+                serial::check(&path, baud, config.wait_for_sources)?;
                 std::thread::spawn(move || serial::run(f, path, baud))
             }
-            SourceSpec::TcpConnect(addr) => std::thread::spawn(move || net::connect(f, addr)),
-            SourceSpec::TcpListen(addr) => std::thread::spawn(move || net::listen(f, addr)),
-            SourceSpec::Udp(addr) => std::thread::spawn(move || net::udp(f, addr)),
+            SourceSpec::TcpConnect(addr) => {
+                let first = net::connect_first(&addr, config.wait_for_sources)?;
+                std::thread::spawn(move || net::connect(f, addr, first))
+            }
+            SourceSpec::TcpListen(addr) => {
+                let listener = net::bind_tcp(addr)?;
+                std::thread::spawn(move || net::listen(f, addr, listener))
+            }
+            SourceSpec::Udp(addr) => {
+                let socket = net::bind_udp(addr)?;
+                std::thread::spawn(move || net::udp(f, addr, socket))
+            }
             SourceSpec::File(path) => {
-                if !path.exists() {
-                    bail!("source file:{}: no such file", path.display());
-                }
+                replay::check(&path)?;
                 std::thread::spawn(move || replay::run(f, &path))
             }
             SourceSpec::Sim { scenario, sets } => {

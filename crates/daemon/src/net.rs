@@ -29,24 +29,79 @@ fn read_tcp(feed: &Feed, mut conn: TcpStream, id: StreamId) {
     feed.close(id, reason);
 }
 
-/// `tcp:HOST:PORT`: one connection to a network receiver.
-pub fn connect(feed: Feed, addr: String) {
-    match TcpStream::connect(&addr) {
-        Ok(conn) => read_tcp(&feed, conn, feed.open(format!("tcp:{addr}"))),
-        Err(e) => feed.notice(format!("tcp:{addr}: cannot connect: {e}")),
+/// Longest wait between two connection attempts.
+const MAX_BACKOFF: Duration = Duration::from_secs(5);
+
+/// The first connection of a `tcp:` source, made before the run starts so that a refused one
+/// fails the start; with `wait`, a failure is left to [`connect`]'s retries.
+pub fn connect_first(addr: &str, wait: bool) -> anyhow::Result<Option<TcpStream>> {
+    match TcpStream::connect(addr) {
+        Ok(c) => Ok(Some(c)),
+        Err(_) if wait => Ok(None),
+        Err(e) => anyhow::bail!(
+            "source tcp:{addr}: cannot connect: {e} (is the receiver's server running at that address? --wait retries until it is)"
+        ),
     }
+}
+
+/// `tcp:HOST:PORT`: a connection to a network receiver, made again with backoff whenever it
+/// fails or drops, until the daemon stops; each connection is a stream of its own.
+pub fn connect(feed: Feed, addr: String, first: Option<TcpStream>) {
+    let mut next = first;
+    let mut backoff = Duration::from_millis(100);
+    while !feed.stopping() {
+        let conn = match next.take() {
+            Some(c) => c,
+            None => match TcpStream::connect(&addr) {
+                Ok(c) => c,
+                Err(e) => {
+                    feed.notice(format!(
+                        "tcp:{addr}: cannot connect: {e}; retrying in {backoff:?}"
+                    ));
+                    sleep_unless_stopping(&feed, backoff);
+                    backoff = (backoff * 2).min(MAX_BACKOFF);
+                    continue;
+                }
+            },
+        };
+        backoff = Duration::from_millis(100);
+        read_tcp(&feed, conn, feed.open(format!("tcp:{addr}")));
+        if !feed.stopping() {
+            feed.notice(format!("tcp:{addr}: connection closed; reconnecting"));
+        }
+    }
+}
+
+/// Sleeps `d`, waking early when the daemon stops.
+fn sleep_unless_stopping(feed: &Feed, d: Duration) {
+    let end = std::time::Instant::now() + d;
+    while !feed.stopping() && std::time::Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20).min(d));
+    }
+}
+
+/// Binds a `tcp-listen:` source's address before the run starts (an address that cannot be
+/// bound fails the start).
+pub fn bind_tcp(addr: SocketAddr) -> anyhow::Result<TcpListener> {
+    TcpListener::bind(addr).map_err(|e| {
+        anyhow::anyhow!(
+            "source tcp-listen:{addr}: cannot bind: {e} (another program on that port, or an address of another machine?)"
+        )
+    })
+}
+
+/// Binds a `udp:` source's address before the run starts.
+pub fn bind_udp(addr: SocketAddr) -> anyhow::Result<UdpSocket> {
+    UdpSocket::bind(addr).map_err(|e| {
+        anyhow::anyhow!(
+            "source udp:{addr}: cannot bind: {e} (another program on that port, or an address of another machine?)"
+        )
+    })
 }
 
 /// `tcp-listen:ADDR`: accepts connections until the daemon stops; each gets its own thread
 /// and stream, numbered in the order they were accepted.
-pub fn listen(feed: Feed, addr: SocketAddr) {
-    let listener = match TcpListener::bind(addr) {
-        Ok(l) => l,
-        Err(e) => {
-            feed.notice(format!("tcp-listen:{addr}: cannot bind: {e}"));
-            return;
-        }
-    };
+pub fn listen(feed: Feed, addr: SocketAddr, listener: TcpListener) {
     let _ = listener.set_nonblocking(true);
     feed.notice(format!("listening on tcp {addr}"));
     while !feed.stopping() {
@@ -69,14 +124,7 @@ pub fn listen(feed: Feed, addr: SocketAddr) {
 }
 
 /// `udp:ADDR`: every datagram is a chunk of the sender's USB byte stream.
-pub fn udp(feed: Feed, addr: SocketAddr) {
-    let socket = match UdpSocket::bind(addr) {
-        Ok(s) => s,
-        Err(e) => {
-            feed.notice(format!("udp:{addr}: cannot bind: {e}"));
-            return;
-        }
-    };
+pub fn udp(feed: Feed, addr: SocketAddr, socket: UdpSocket) {
     let _ = socket.set_read_timeout(Some(Duration::from_millis(200)));
     feed.notice(format!("listening on udp {addr}"));
     // Bounded: a flood of spoofed senders cannot grow this without limit.

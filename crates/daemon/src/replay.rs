@@ -8,14 +8,43 @@ use super::feed::Feed;
 /// Chunk size for replaying a `.bin` capture, bytes (what a serial read might deliver).
 const CHUNK: usize = 4096;
 
+/// The 8 bytes every MCAP file starts with.
+const MCAP_MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Checks before the run starts that `path` can be replayed: a readable regular file and, for
+/// `.mcap`, one that starts as an MCAP file does (a damaged or foreign header fails the start
+/// instead of replaying nothing).
+pub fn check(path: &Path) -> anyhow::Result<()> {
+    let label = format!("source file:{}", path.display());
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => anyhow::anyhow!("{label}: no such file"),
+        _ => anyhow::anyhow!("{label}: {e}"),
+    })?;
+    if meta.is_dir() {
+        anyhow::bail!("{label}: is a directory (give a .bin capture or an .mcap recording)");
+    }
+    let mut file = std::fs::File::open(path).map_err(|e| anyhow::anyhow!("{label}: {e}"))?;
+    if is_mcap(path) {
+        let mut magic = [0u8; 8];
+        if file.read_exact(&mut magic).is_err() || &magic != MCAP_MAGIC {
+            anyhow::bail!(
+                "{label}: not an MCAP file (its first bytes are not the MCAP magic); give a recording of `basestation run --record`, or rename a raw capture to .bin"
+            );
+        }
+    }
+    Ok(())
+}
+
+fn is_mcap(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+}
+
 /// Replays `path`; `.mcap` files replay their raw USB channel with its original host times.
 pub fn run(feed: Feed, path: &Path) {
-    let is_mcap = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
     let label = format!("file:{}", path.display());
-    if is_mcap {
+    if is_mcap(path) {
         replay_mcap(&feed, path, label);
     } else {
         replay_bin(&feed, path, label);

@@ -18,8 +18,59 @@ pub fn permission_hint(path: &str) -> String {
     )
 }
 
+/// Why `path` can never be a serial port, if that is so: a directory, a regular file, or a
+/// device that is not a terminal (ENOTTY) — errors no retry cures.
+fn never_a_port(path: &str, e: Option<&serialport::Error>) -> Option<String> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => return Some(format!("{path} is a directory, not a serial port")),
+        Ok(m) if m.is_file() => {
+            return Some(format!(
+                "{path} is a regular file, not a serial port (replay a capture with file:{path})"
+            ));
+        }
+        _ => {}
+    }
+    let text = e.map(|e| e.to_string()).unwrap_or_default();
+    (text.contains("Inappropriate ioctl")
+        || text.contains("Not a typewriter")
+        || text.contains("ENOTTY"))
+    .then(|| format!("{path} is not a serial port ({text})"))
+}
+
+/// Opens `path` once before the run starts: a port that cannot be opened fails the start
+/// (with the fix for a permission problem), unless `wait` asks to retry it; a path that can
+/// never be a port fails it either way.
+pub fn check(path: &str, baud: u32, wait: bool) -> anyhow::Result<()> {
+    if let Some(why) = never_a_port(path, None) {
+        anyhow::bail!("source serial:{path}: {why}");
+    }
+    match serialport::new(path, baud)
+        .timeout(Duration::from_millis(100))
+        .open()
+    {
+        Ok(_) => Ok(()),
+        Err(e) => {
+            if let Some(why) = never_a_port(path, Some(&e)) {
+                anyhow::bail!("source serial:{path}: {why}");
+            }
+            if wait {
+                return Ok(());
+            }
+            let why = match e.kind {
+                serialport::ErrorKind::Io(ErrorKind::PermissionDenied) => permission_hint(path),
+                serialport::ErrorKind::NoDevice
+                | serialport::ErrorKind::Io(ErrorKind::NotFound) => {
+                    format!("{path}: no such device (receiver unplugged?)")
+                }
+                _ => format!("{path}: {e}"),
+            };
+            anyhow::bail!("source serial:{path}: {why}; --wait retries until it can be opened")
+        }
+    }
+}
+
 /// Reads `path` until the daemon stops; reopens with exponential backoff when the port
-/// disappears or fails, reporting each attempt.
+/// disappears or fails, reporting each attempt. A path that can never be a port ends it.
 pub fn run(feed: Feed, path: String, baud: u32) {
     let mut backoff = Duration::from_millis(100);
     let mut stream = None;
@@ -30,6 +81,10 @@ pub fn run(feed: Feed, path: String, baud: u32) {
         let mut port = match port {
             Ok(p) => p,
             Err(e) => {
+                if let Some(why) = never_a_port(&path, Some(&e)) {
+                    feed.notice(format!("{why}; not retrying"));
+                    break;
+                }
                 let msg = match e.kind {
                     serialport::ErrorKind::Io(ErrorKind::PermissionDenied) => {
                         permission_hint(&path)

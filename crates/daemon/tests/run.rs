@@ -114,6 +114,60 @@ fn a_bad_source_says_what_is_wrong() {
     assert!(e.contains("nosuch") && e.contains("walk"), "{e}");
 }
 
+/// A source that cannot be opened fails the start, saying why and what to do, instead of a run
+/// that records nothing and ends as if all were well; `wait_for_sources` retries what a retry
+/// can cure, never what it cannot.
+#[test]
+fn a_source_that_cannot_be_opened_fails_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let refused = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap()
+    };
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let taken_addr = taken.local_addr().unwrap();
+    let not_mcap = dir.path().join("x.mcap");
+    std::fs::write(&not_mcap, b"not a recording").unwrap();
+    let cases: Vec<(String, &str)> = vec![
+        (format!("tcp:{refused}"), "cannot connect"),
+        (format!("tcp-listen:{taken_addr}"), "cannot bind"),
+        (format!("file:{}", dir.path().display()), "is a directory"),
+        (format!("file:{}", not_mcap.display()), "not an MCAP file"),
+        ("serial:/dev/null".into(), "not a serial port"),
+        (
+            format!("serial:{}", not_mcap.display()),
+            "not a serial port",
+        ),
+    ];
+    for (spec, want) in &cases {
+        let e = start_error(DaemonConfig::new(vec![spec.parse().unwrap()]));
+        assert!(e.contains(want), "{spec}: {e}");
+    }
+    // Asked to wait, a refused connection is retried (the run starts and ends at its duration,
+    // saying so in notices); a directory is still refused.
+    let waiting = DaemonConfig {
+        wait_for_sources: true,
+        duration_s: Some(0.5),
+        ..DaemonConfig::new(vec![format!("tcp:{refused}").parse().unwrap()])
+    };
+    let s = daemon::run(waiting, Arc::new(AtomicBool::new(false))).unwrap();
+    assert!(
+        s.notices
+            .iter()
+            .any(|n| n.contains("cannot connect") && n.contains("retrying")),
+        "{:?}",
+        s.notices
+    );
+    let e = start_error(DaemonConfig {
+        wait_for_sources: true,
+        ..DaemonConfig::new(vec![
+            format!("file:{}", dir.path().display()).parse().unwrap(),
+        ])
+    });
+    assert!(e.contains("is a directory"), "{e}");
+    drop(taken);
+}
+
 #[test]
 fn an_unreadable_or_bad_calibration_names_the_file() {
     let dir = tempfile::tempdir().unwrap();

@@ -42,8 +42,12 @@ pub struct Args {
     #[arg(long)]
     pub csv_dir: Option<PathBuf>,
     /// Stop after this many seconds of host time (live sources run until Ctrl-C otherwise).
-    #[arg(long)]
+    #[arg(long, value_parser = positive_seconds)]
     pub duration: Option<f64>,
+    /// Wait for sources that cannot be opened yet (a receiver not plugged in, a server not up)
+    /// and retry them with backoff; without it, such a source fails the start (exit 1).
+    #[arg(long)]
+    pub wait: bool,
     /// Print no notices while running (the summary is still printed).
     #[arg(long)]
     pub quiet: bool,
@@ -154,8 +158,20 @@ pub fn config(args: &Args) -> Result<DaemonConfig> {
         track,
         pose_every: args.pose_every,
         on_notice: Some(notice_printer(args.quiet)),
+        wait_for_sources: args.wait,
         ..DaemonConfig::new(args.sources.clone())
     })
+}
+
+/// A duration option: a finite number of seconds above zero.
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!(
+            "{v} is not a duration: give a number of seconds above 0"
+        )),
+        Err(e) => Err(format!("{s:?} is not a number of seconds: {e}")),
+    }
 }
 
 /// One latency line of the summary (nothing when no pose was timed).
@@ -422,6 +438,11 @@ pub fn run(args: Args) -> Result<ExitCode> {
                 s.lost()
             );
         }
+    }
+    // The summary said so; the exit status must too, or a script keeps a broken recording.
+    if let Some(e) = summary.recording.as_ref().and_then(|r| r.failure.as_ref()) {
+        eprintln!("error: the recording stopped early: {e}");
+        return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
 }
