@@ -23,6 +23,7 @@ pub mod allan;
 pub mod apply;
 pub mod calfile;
 pub mod calibrate;
+pub mod checks;
 pub mod export;
 pub mod input;
 pub mod mcap;

@@ -129,6 +129,8 @@ pub struct TrackOptions {
 
 /// The tracker configuration for `opts`.
 pub fn config(opts: &TrackOptions) -> Result<TrackConfig> {
+    crate::checks::positive_opt("--zaru", opts.zaru, "rad/s")?;
+    crate::checks::positive_opt("--threshold", opts.threshold, "")?;
     let mut cfg = match opts.filter {
         FilterKind::Eskf => TrackConfig::default(),
         FilterKind::Paper => TrackConfig::paper(),

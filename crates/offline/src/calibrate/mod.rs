@@ -283,6 +283,19 @@ pub fn calibrate_file(
     Ok(c)
 }
 
+/// Refuses options no fit can use (before any work).
+fn check_options(o: &CalibrateOptions) -> Result<()> {
+    use crate::checks::{gravity, non_negative, positive, positive_opt};
+    gravity(o.gravity)?;
+    positive_opt("--full-scale", o.full_scale, "(sensor units)")?;
+    positive_opt("--field-ut", o.field_ut, "µT")?;
+    positive("--window", o.detector.window_s, "s")?;
+    positive("--threshold", o.detector.k, "")?;
+    positive_opt("--init-rest", o.detector.init_s, "s")?;
+    non_negative("--min-pose", o.detector.min_duration_s, "s")?;
+    Ok(())
+}
+
 /// Fits `kind` from `rec` (named `input` in messages and provenance). `existing` is the
 /// calibration being updated (named `existing_name`): the gyroscope uses its `[temp.gyro]` and,
 /// for the imu_tk method, its `[accel]` section.
@@ -298,6 +311,7 @@ pub fn calibrate(
     if rec.is_empty() {
         bail!("{}: recording has no samples", input.display());
     }
+    check_options(opts)?;
     match kind {
         Kind::Accel => accel(rec, input, opts, notify),
         Kind::Gyro => gyro(rec, input, existing, existing_name, opts, notify),
