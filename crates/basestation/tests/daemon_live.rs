@@ -264,6 +264,20 @@ fn a_failing_disk_stops_the_recording_loudly_but_not_the_live_pipeline() {
         .output()
         .unwrap();
     assert!(fixed.exists(), "{}", String::from_utf8_lossy(&r.stderr));
+    // 0: all recovered, 3: the unwritten tail was dropped; 1 would mean nothing readable.
+    assert!(matches!(r.status.code(), Some(0 | 3)), "recover: {r:?}");
+    // And it holds the walk up to the failure: samples a reader can export.
+    let csv = dir.path().join("fixed.csv");
+    let e = bin()
+        .arg("export")
+        .arg(&fixed)
+        .arg("--out")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    let n = rows(&csv).len() - 1;
+    assert!(n > 1000, "only {n} samples recovered");
 }
 
 #[cfg(target_os = "linux")]
