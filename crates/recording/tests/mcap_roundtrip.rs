@@ -252,7 +252,7 @@ fn recover_of_a_complete_file_is_lossless() {
 }
 
 #[test]
-fn truncation_at_any_offset_keeps_a_prefix_and_never_panics() {
+fn truncation_at_any_offset_keeps_every_complete_chunk_and_never_panics() {
     let dir = tmp();
     let path = dir.path().join("rec.mcap");
     let frames = raw_frames(2000, 7);
@@ -269,6 +269,24 @@ fn truncation_at_any_offset_keeps_a_prefix_and_never_panics() {
     let footer_at = full.len() - 8 - 29;
     let summary_start =
         u64::from_le_bytes(full[footer_at + 9..footer_at + 17].try_into().unwrap()) as usize;
+    // Where each chunk record ends, and how many raw frames the chunks up to it hold (from the
+    // complete file's chunk index, read by the `mcap` crate).
+    let summary = ::mcap::Summary::read(&full).unwrap().unwrap();
+    let mut complete: Vec<(usize, usize)> = Vec::new();
+    let mut total = 0;
+    for index in &summary.chunk_indexes {
+        total += summary
+            .stream_chunk(&full, index)
+            .unwrap()
+            .filter(|m| m.as_ref().unwrap().channel.topic == recording::mcap::TOPIC_RAW)
+            .count();
+        complete.push((
+            (index.chunk_start_offset + index.chunk_length) as usize,
+            total,
+        ));
+    }
+    assert_eq!(total, frames.len());
+    assert!(complete.len() > 10, "{} chunks", complete.len());
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let mut prev_kept = 0;
     let mut cuts: Vec<usize> = (0..40).map(|_| rng.random_range(0..full.len())).collect();
@@ -281,6 +299,16 @@ fn truncation_at_any_offset_keeps_a_prefix_and_never_panics() {
                 let n = back.frames.len();
                 assert_eq!(back.frames[..], frames[..n], "cut at {cut}");
                 assert!(n >= prev_kept, "a longer prefix kept less: cut {cut}");
+                // Every chunk that reached the disk whole is read, whatever follows it.
+                let whole = complete
+                    .iter()
+                    .take_while(|(end, _)| *end <= cut)
+                    .last()
+                    .map_or(0, |c| c.1);
+                assert!(
+                    n >= whole,
+                    "cut at {cut}: {n} frames kept, {whole} in complete chunks"
+                );
                 prev_kept = n;
                 if cut < full.len() {
                     assert!(back.scan.truncated, "cut at {cut} not noticed");
