@@ -52,7 +52,9 @@ NS=("$@")
 SECS=${SECONDS_PER_RUN:-20}
 CORE=${CORE:-0}
 DETECTOR=${DETECTOR:-adaptive}
-cargo build --release --locked -p basestation --bin basestation --example loadgen >&2
+# BUILD=0 skips the build (BIN= and GEN= name binaries built elsewhere, e.g. while another
+# build holds the target directory).
+[ "${BUILD:-1}" = 0 ] || cargo build --release --locked -p basestation --bin basestation --example loadgen >&2
 TARGET=${CARGO_TARGET_DIR:-target}
 BIN=${BIN:-$TARGET/release/basestation}
 GEN=${GEN:-$TARGET/release/examples/loadgen}
