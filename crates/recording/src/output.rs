@@ -145,11 +145,17 @@ pub fn write_with(
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "out".into());
-            let mut tmp = tempfile::Builder::new()
-                .prefix(&format!(".{name}."))
-                .suffix(".tmp")
-                .tempfile_in(parent_dir(&p))
-                .map_err(io)?;
+            let prefix = format!(".{name}.");
+            let mut builder = tempfile::Builder::new();
+            builder.prefix(&prefix).suffix(".tmp");
+            // A new output gets the permissions any new file gets (0666 less the umask), not
+            // the owner-only ones of a temporary file.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                builder.permissions(fs::Permissions::from_mode(0o666));
+            }
+            let mut tmp = builder.tempfile_in(parent_dir(&p)).map_err(io)?;
             if let Ok(m) = fs::metadata(&p) {
                 // Keep the permissions of the file being replaced.
                 let _ = fs::set_permissions(tmp.path(), m.permissions());
@@ -178,6 +184,21 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A new output is readable by others as any new file is (with the usual umask 022), not
+    /// owner-only like the temporary file it is written through.
+    #[cfg(unix)]
+    #[test]
+    fn a_new_output_gets_the_permissions_of_a_new_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain");
+        fs::write(&plain, "x").unwrap();
+        let out = dir.path().join("out");
+        write_bytes(&out, b"x").unwrap();
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&out), mode(&plain));
+    }
 
     #[test]
     fn check_outputs_refuses_an_input_a_missing_directory_and_one_file_twice() {
