@@ -54,6 +54,10 @@ pub struct Args {
     /// Simulated sources as fast as possible instead of in real time.
     #[arg(long)]
     pub fast: bool,
+    /// Wait for sources that cannot be opened yet (a receiver not plugged in, a server not up)
+    /// and retry them with backoff, shown in the window; without it such a source fails the start.
+    #[arg(long)]
+    pub wait: bool,
     /// Stop the daemon after this many seconds.
     #[arg(long)]
     pub duration: Option<f64>,
@@ -111,6 +115,7 @@ pub fn config(args: &Args) -> Result<DaemonConfig> {
         track,
         pose_every: args.pose_every,
         sim_truth,
+        wait_for_sources: args.wait,
         software: concat!("microimu-dashboard ", env!("CARGO_PKG_VERSION")).to_string(),
         ..DaemonConfig::new(sources)
     }

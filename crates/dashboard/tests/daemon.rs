@@ -70,7 +70,17 @@ fn a_source_that_cannot_be_reached_says_so() {
         .unwrap()
         .port();
     let spec = format!("tcp:127.0.0.1:{port}");
-    let live = Live::start(DaemonConfig::new(vec![spec.parse().unwrap()])).unwrap();
+    // Without waiting, the start fails and names the source.
+    let Err(e) = Live::start(DaemonConfig::new(vec![spec.parse().unwrap()])) else {
+        panic!("a refused connection started");
+    };
+    assert!(format!("{e:#}").contains(&spec), "{e:#}");
+    // Waiting (`--wait`), the window shows the retries.
+    let config = DaemonConfig {
+        wait_for_sources: true,
+        ..DaemonConfig::new(vec![spec.parse().unwrap()])
+    };
+    let live = Live::start(config).unwrap();
     let app = DashboardApp::new(Some(live), Settings::default());
     let mut h = Harness::builder()
         .with_size([1500.0, 940.0])

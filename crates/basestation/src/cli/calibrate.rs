@@ -108,6 +108,10 @@ pub struct Args {
     kind: Kind,
     /// Recording (CSV; MCAP through the common loader).
     input: PathBuf,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    units: Option<String>,
     /// Calibration file to create or update (only this sensor's section changes).
     #[arg(short, long)]
     out: PathBuf,
@@ -171,6 +175,10 @@ fn options(args: &Args) -> CalibrateOptions {
         temp_column: args.temp_column.clone(),
         sensor: args.sensor.map(Into::into),
         tool: tool(),
+        input: offline::input::InputOptions {
+            units: args.units.clone(),
+            ..Default::default()
+        },
     }
 }
 
@@ -182,6 +190,9 @@ pub fn tool() -> String {
 /// Runs `basestation calibrate`.
 pub fn run(args: Args) -> Result<ExitCode> {
     let opts = options(&args);
+    if let Some(report) = &args.report {
+        recording::output::check_outputs(&[&args.input], &[&args.out, report])?;
+    }
     let c = lib::calibrate_file(args.kind.into(), &args.input, &args.out, &opts, &mut |n| {
         eprintln!("{n}")
     })?;

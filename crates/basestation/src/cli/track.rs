@@ -47,6 +47,10 @@ pub struct Args {
     /// Recording with t, ax ay az (m/s²), gx gy gz (rad/s), optionally mx my mz (µT) and a
     /// reference trajectory x y z (m).
     input: PathBuf,
+    /// Foreign units of a CSV input, converted to SI on import: e.g. `g,deg/s,mG,ms` or
+    /// `accel=g,gyro=deg/s,mag=gauss,t=ms` (docs/FORMATS.md).
+    #[arg(long)]
+    units: Option<String>,
     /// Calibration file (`basestation calibrate`) applied to the sensor columns first.
     #[arg(long)]
     calibration: Option<PathBuf>,
@@ -127,8 +131,27 @@ fn options(args: &Args) -> TrackOptions {
 pub fn run(args: Args) -> Result<ExitCode> {
     let opts = options(&args);
     let cfg = offline::track::config(&opts)?;
+    let inputs: Vec<&Path> = [
+        Some(&args.input),
+        args.calibration.as_ref(),
+        args.reference.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    .map(|p| p.as_path())
+    .collect();
+    let outputs: Vec<&Path> = [Some(&args.out), args.plot.as_ref()]
+        .into_iter()
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    recording::output::check_outputs(&inputs, &outputs)?;
     let notify = &mut |n: offline::Notice| eprintln!("{n}");
-    let rec = offline::input::read(&args.input, &InputOptions::default(), notify)?;
+    let input_opts = InputOptions {
+        units: args.units.clone(),
+        ..Default::default()
+    };
+    let rec = offline::input::read(&args.input, &input_opts, notify)?;
     let cal = args
         .calibration
         .as_deref()
