@@ -426,3 +426,57 @@ impl Wizard {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::Fleet;
+
+    #[test]
+    fn a_device_calibrated_live_is_refused_and_nothing_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cal.toml");
+        let mut fleet = Fleet::new(1, 640.0);
+        let mut w = Wizard::new(0, "0/0".into(), 640.0, out.clone());
+        w.start(Step::Accel);
+        let mut u = (*fleet.next_update()).clone();
+        u.devices[0].calibrated = true;
+        w.ingest(&u);
+        assert!(w.calibrated_live);
+        let e = format!("{:#}", w.fit_and_write(Step::Accel).unwrap_err());
+        assert!(e.contains("--calibration"), "{e}");
+        assert!(!out.exists());
+    }
+
+    #[test]
+    fn nothing_collected_says_so_and_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("cal.toml");
+        let mut w = Wizard::new(0, "0/0".into(), 640.0, out.clone());
+        for step in [Step::Accel, Step::Mag] {
+            let e = format!("{:#}", w.fit_and_write(step).unwrap_err());
+            assert!(e.contains("start the capture"), "{e}");
+        }
+        assert!(!out.exists());
+    }
+
+    #[test]
+    fn samples_are_taken_once_and_only_while_capturing() {
+        let mut fleet = Fleet::new(2, 640.0);
+        let mut w = Wizard::new(1, "0/1".into(), 640.0, "x.toml".into());
+        let u = fleet.next_update();
+        w.ingest(&u);
+        assert_eq!(w.accel_samples(), 0, "not capturing yet");
+        w.start(Step::Accel);
+        w.ingest(&u);
+        w.ingest(&u);
+        assert_eq!(w.accel_samples(), 26, "the same update twice counts once");
+        let next = fleet.next_update();
+        w.ingest(&next);
+        assert_eq!(w.accel_samples(), 52);
+        assert_eq!(w.updates_lost, 0);
+        fleet.next_update();
+        w.ingest(&fleet.next_update());
+        assert_eq!(w.updates_lost, 1, "a jump in the sequence is counted");
+    }
+}
