@@ -110,8 +110,8 @@ pub struct DeviceState {
     pub samples: u64,
     /// Radio packets accepted (IMU, AUX, INFO).
     pub packets: u64,
-    /// Packets accepted per second of host time since the previous update (`None` at the
-    /// first update that shows the device).
+    /// Packets accepted per second of device time (lost ones lower it), over the last
+    /// completed second of the device's time line (`None` during its first second).
     pub packets_per_s: Option<f64>,
     /// Packets missing from the sequence numbers.
     pub packets_lost: u64,

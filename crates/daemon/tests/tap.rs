@@ -316,3 +316,39 @@ fn receivers_sharing_a_device_address_stay_apart_in_the_tap() {
         summary.streams[1].devices[0].samples
     );
 }
+
+/// The packet rate a subscriber sees is the device's, steady within a tenth, although a
+/// real-time simulation hands its bytes over in 0.4 s reads and updates come every 0.04 s.
+#[test]
+fn the_packet_rate_is_the_devices_not_the_reads() {
+    let tap = Tap::default();
+    let sub = tap.subscribe_with_queue(1 << 12);
+    let config = DaemonConfig {
+        realtime: true,
+        ..DaemonConfig::new(vec![
+            "sim:static,duration_s=4,channel.loss=0".parse().unwrap(),
+        ])
+        .with_tap(tap)
+    };
+    let summary = run(config);
+    let dev = &summary.streams[0].devices[0];
+    let updates: Vec<_> = sub.iter().collect();
+    let rates: Vec<f64> = updates
+        .iter()
+        .filter_map(|u| u.devices.first().and_then(|d| d.packets_per_s))
+        .collect();
+    assert!(rates.len() > 20, "{} updates with a rate", rates.len());
+    // The device's packets over the simulated time (static at 640 samples/s).
+    let last = updates
+        .iter()
+        .rev()
+        .find_map(|u| u.devices.first())
+        .unwrap();
+    let truth = last.packets as f64 / (dev.samples as f64 / 640.0);
+    for r in &rates {
+        assert!(
+            (r / truth - 1.0).abs() < 0.1,
+            "rate {r:.1} against {truth:.1} packets/s"
+        );
+    }
+}

@@ -44,9 +44,16 @@ struct Device {
     temp_gyro_c: Option<f64>,
     mag_ut: Option<[f64; 3]>,
     last_seen_s: Option<f64>,
-    /// Packets and host time at the previous update that showed it, for its packet rate.
+    /// Packets and device time (s) at the start of the current rate window.
     previous: Option<(u64, f64)>,
+    /// The packet rate over the last completed window.
+    rate: Option<f64>,
 }
+
+/// Device time a packet rate is averaged over, s. Device time (the sample index × period, lost
+/// samples included), not host time: bytes arrive in reads (a simulation or replay hands over
+/// 0.4 s at once), so a rate per host-time interval jumps with the reads, not with the link.
+const RATE_WINDOW_S: f64 = 1.0;
 
 /// Per stream: its label and each address's slot (index into the devices), as the station's
 /// live tables: one small hot table instead of a map walk per sample.
@@ -170,6 +177,7 @@ impl Collector {
             mag_ut: None,
             last_seen_s: None,
             previous: None,
+            rate: None,
         });
         self.batch.push(EMPTY);
         if let Some(s) = self.streams.iter_mut().find(|s| s.stream == stream) {
@@ -298,11 +306,18 @@ impl Collector {
                 let st = streams.get(&d.stream);
                 let stats = st.and_then(|s| s.pipeline.device(d.address));
                 let packets = stats.map_or(0, |s| s.imu_packets + s.aux_packets + s.info_packets);
-                let packets_per_s = d
-                    .previous
-                    .filter(|&(_, t)| now > t)
-                    .map(|(p, t)| packets.saturating_sub(p) as f64 / (now - t));
-                d.previous = Some((packets, now));
+                let device_t = stats.map_or(0.0, |s| {
+                    (s.samples + s.samples_missing) as f64 * s.sample_period_s
+                });
+                match d.previous {
+                    None => d.previous = Some((packets, device_t)),
+                    Some((p, t)) if device_t - t >= RATE_WINDOW_S => {
+                        d.rate = Some(packets.saturating_sub(p) as f64 / (device_t - t));
+                        d.previous = Some((packets, device_t));
+                    }
+                    Some(_) => {}
+                }
+                let packets_per_s = d.rate;
                 let label = self
                     .streams
                     .iter()
