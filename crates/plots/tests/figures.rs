@@ -55,6 +55,36 @@ fn allan_figure_draws_the_columns() {
     assert!(e.to_string().contains("use .png or .svg"), "{e}");
 }
 
+/// Gyroscope and accelerometer columns never share an axis: one panel per unit, each axis
+/// labelled with its own.
+#[test]
+fn allan_figure_gives_each_unit_its_own_panel() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("imu.csv");
+    let mut s = String::from("t,gx,ax\n");
+    let mut state: u64 = 9;
+    for i in 0..20_000 {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        s += &format!("{},{},{}\n", i as f64 * 0.01, 1e-3 * u, 9.81 + 2e-2 * u);
+    }
+    std::fs::write(&csv, s).unwrap();
+    let opts = AllanOptions {
+        taus: TauGrid::Octave,
+        ..Default::default()
+    };
+    let r = offline::allan::run(&csv, &opts, &mut (), &mut |_| {}).unwrap();
+    let p = dir.path().join("imu.svg");
+    plots::save_allan(&p, "Allan deviation", &r).unwrap();
+    check(&p);
+    let text = std::fs::read_to_string(&p).unwrap();
+    let axes = text.matches("overlapping Allan deviation (").count();
+    assert_eq!(axes, 2, "one y axis per unit");
+    assert!(text.contains("rad/s") && text.contains("m/s"), "both units named");
+}
+
 #[test]
 fn trajectory_figure_draws_estimate_reference_and_footfalls() {
     let dir = tempfile::tempdir().unwrap();
