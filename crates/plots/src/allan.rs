@@ -214,7 +214,12 @@ where
                 .map_err(de)?;
             chart
                 .draw_series(std::iter::once(Text::new(
-                    format!("{} floor={:.2e} @ {} s", r.name, f.value, tau_text(f.tau_point)),
+                    format!(
+                        "{} floor={:.2e} @ {} s",
+                        r.name,
+                        f.value,
+                        tau_text(f.tau_point)
+                    ),
                     (f.tau_point / 12.0, f.value * 1.3f64.powi(i as i32 + 1)),
                     ("sans-serif", 14).into_font().color(&c),
                 )))
@@ -230,7 +235,12 @@ where
             .map_err(de)?;
         chart
             .draw_series(std::iter::once(Text::new(
-                format!("{} min={:.2e} @ {} s", r.name, p.min_dev, tau_text(p.tau_min)),
+                format!(
+                    "{} min={:.2e} @ {} s",
+                    r.name,
+                    p.min_dev,
+                    tau_text(p.tau_min)
+                ),
                 (p.tau_min / 12.0, p.min_dev / 1.3f64.powi(i as i32 + 1)),
                 ("sans-serif", 14).into_font().color(&c),
             )))

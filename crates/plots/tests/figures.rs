@@ -82,7 +82,10 @@ fn allan_figure_gives_each_unit_its_own_panel() {
     let text = std::fs::read_to_string(&p).unwrap();
     let axes = text.matches("overlapping Allan deviation (").count();
     assert_eq!(axes, 2, "one y axis per unit");
-    assert!(text.contains("rad/s") && text.contains("m/s"), "both units named");
+    assert!(
+        text.contains("rad/s") && text.contains("m/s"),
+        "both units named"
+    );
 }
 
 #[test]

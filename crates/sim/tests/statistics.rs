@@ -202,3 +202,38 @@ fn accel_bias_and_scale_are_the_drawn_ones() {
         );
     }
 }
+
+/// The paper's Table IV (micro-IMU column), typed in from the paper: gyroscope noise in
+/// rad/s/√Hz and drift in rad/s, accelerometer noise in m/s²/√Hz and drift in m/s², x y z.
+const TABLE_IV_GYRO_NOISE: [f64; 3] = [0.00012, 0.00009, 0.00008];
+const TABLE_IV_GYRO_DRIFT: [f64; 3] = [0.00004, 0.00005, 0.00002];
+const TABLE_IV_ACCEL_NOISE: [f64; 3] = [0.00150, 0.00110, 0.00205];
+const TABLE_IV_ACCEL_DRIFT: [f64; 3] = [0.00017, 0.00014, 0.00011];
+
+/// The density tests above compare with the configured values; this pins those to the paper,
+/// for the shipped model and for every unit drawn from it (noise is not a per-unit spread).
+#[test]
+fn the_shipped_noise_and_drift_are_table_ivs() {
+    let config = DeviceConfig::default();
+    for seed in [1, 2, 3] {
+        let u = UnitParams::draw(&config, seed);
+        for i in 0..3 {
+            assert_eq!(
+                u.gyro.noise[i].white_density, TABLE_IV_GYRO_NOISE[i],
+                "gyro noise {i}"
+            );
+            assert_eq!(
+                u.gyro.noise[i].bias_instability, TABLE_IV_GYRO_DRIFT[i],
+                "gyro drift {i}"
+            );
+            assert_eq!(
+                u.accel.noise[i].white_density, TABLE_IV_ACCEL_NOISE[i],
+                "accel noise {i}"
+            );
+            assert_eq!(
+                u.accel.noise[i].bias_instability, TABLE_IV_ACCEL_DRIFT[i],
+                "accel drift {i}"
+            );
+        }
+    }
+}
