@@ -132,7 +132,16 @@ fn mag_heading_stops_heading_drift_in_an_undisturbed_field() {
     let aided = track::track(&imu, &eskf_cfg(None, Some(MagConfig::default()))).unwrap();
     let (ep, ea) = (final_error(&plain, &truth), final_error(&aided, &truth));
     eprintln!("final error over 72 m: without mag {ep:.3} m, with {ea:.3} m");
-    assert!(ea < 0.2 * ep, "with mag {ea} m vs without {ep} m");
+    // docs/tracking.md: 7.3 m without, 0.06 m with (fixed seeds, so the figures repeat; the
+    // bounds leave 0.04 m and 1 m for floating-point differences between platforms).
+    assert!(
+        ep > 6.3,
+        "the bias must matter without the magnetometer: {ep} m"
+    );
+    assert!(
+        ea < 0.1,
+        "with mag {ea} m (documented 0.06 m) vs without {ep} m"
+    );
 }
 
 /// A disturbance (a +25 µT field, e.g. steel nearby, for 40 s) changes the field norm by more
@@ -158,10 +167,12 @@ fn disturbed_field_is_rejected() {
         final_error(&clean_tr, &truth),
     );
     eprintln!("final error: guarded {eg:.3} m, no test {eb:.3} m, undisturbed {ec:.3} m");
+    // docs/tracking.md: 0.035 m guarded, 31 m without the test (same margins as above).
     assert!(
-        eb > 3.0 * eg,
-        "the disturbance must matter without the test"
+        eb > 20.0,
+        "the disturbance must matter without the test: {eb} m"
     );
+    assert!(eg < 0.075, "guarded {eg} m (documented 0.035 m)");
     // Rejecting the field for 40 s leaves the heading to the (biased) gyro meanwhile; the
     // later clean samples pull it back, so the walk ends about as well as an undisturbed one.
     assert!(
