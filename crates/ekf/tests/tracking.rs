@@ -357,9 +357,18 @@ fn pyshoe_armse(name: &str, cfg: &TrackConfig) -> f64 {
 fn pyshoe_trials_meet_bounds_with_defaults() {
     let cfg = TrackConfig::default();
     let easy = pyshoe_armse("2017-12-15-18-00-13", &cfg);
-    assert!(easy < 0.06, "easy trial ARMSE-2D {easy} m");
     let hard = pyshoe_armse("2017-11-22-11-28-39", &cfg);
-    assert!(hard < 0.08, "hard trial ARMSE-2D {hard} m");
+    eprintln!("ARMSE-2D easy {easy:.4} m, hard {hard:.4} m");
+    // docs/tracking.md's table: 0.030 m and 0.026 m; the bounds allow 5 mm for floating-point
+    // differences between platforms (the run is deterministic).
+    assert!(
+        easy < 0.035,
+        "easy trial ARMSE-2D {easy} m (documented 0.030 m)"
+    );
+    assert!(
+        hard < 0.031,
+        "hard trial ARMSE-2D {hard} m (documented 0.026 m)"
+    );
     // The fixed pyshoe threshold in the same filter fails the hard trial: the bound is one that
     // a non-adaptive detector does not meet.
     let fixed = TrackConfig {
