@@ -5,6 +5,9 @@
 //! used, and the point is flagged (`alpha_inferred`). α is clamped to the range the EDF method
 //! accepts for the deviation (−2 … +2 for Allan types, −4 … +2 for Hadamard).
 
+use std::convert::Infallible;
+use std::ops::ControlFlow;
+
 use serde::Serialize;
 
 use crate::edf;
@@ -99,6 +102,27 @@ pub fn analyse_factors(
     opts: &Options,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Curve {
+    let r = analyse_factors_interruptible(phase, factors, opts, &mut |d, t| {
+        progress(d, t);
+        ControlFlow::<Infallible>::Continue(())
+    });
+    match r {
+        ControlFlow::Continue(curve) => curve,
+        ControlFlow::Break(never) => match never {},
+    }
+}
+
+/// [`analyse_factors`] that the caller can stop: when `progress(done, total)` returns
+/// `Break(b)`, the analysis ends after the τ in progress and returns `Break(b)` instead of the
+/// curve. A caller with a user waiting (e.g. an interpreter checking for Ctrl-C) stops a long
+/// run at the next τ; inside the fused OADEV pass (tens of ms for millions of samples) the stop
+/// takes effect after the pass.
+pub fn analyse_factors_interruptible<B>(
+    phase: &Phase,
+    factors: &[usize],
+    opts: &Options,
+    progress: &mut dyn FnMut(u64, u64) -> ControlFlow<B>,
+) -> ControlFlow<B, Curve> {
     let len = phase.len();
     let dev = opts.deviation;
     let total: u64 = factors.iter().map(|&m| estimators::work(len, dev, m)).sum();
@@ -106,12 +130,20 @@ pub fn analyse_factors(
     let (amin, amax, dmax) = alpha_range(dev);
     let mut points = Vec::with_capacity(factors.len());
     let mut last_alpha: Option<i32> = None;
+    let mut stop = None;
     // OADEV, the default and the long-series case, takes the blocked all-τ pass.
     let fused = (dev == Deviation::Oadev).then(|| {
         estimators::oadev_variances(phase, factors, &mut |d, t| {
-            progress(total / 2 * d / t.max(1), total)
+            if stop.is_none()
+                && let ControlFlow::Break(b) = progress(total / 2 * d / t.max(1), total)
+            {
+                stop = Some(b);
+            }
         })
     });
+    if let Some(b) = stop {
+        return ControlFlow::Break(b);
+    }
     for (j, &m) in factors.iter().enumerate() {
         done += estimators::work(len, dev, m);
         let result = match &fused {
@@ -119,7 +151,7 @@ pub fn analyse_factors(
             None => estimators::variance(phase, dev, m),
         };
         let Some((var, n)) = result else {
-            progress(done, total);
+            progress(done, total)?;
             continue;
         };
         let devv = var.sqrt();
@@ -155,14 +187,14 @@ pub fn analyse_factors(
                 done
             },
             total,
-        );
+        )?;
     }
-    Curve {
+    ControlFlow::Continue(Curve {
         deviation: dev,
         tau0: phase.tau0(),
         n_phase: len,
         points,
-    }
+    })
 }
 
 /// Computes the deviation over a τ grid.
@@ -174,6 +206,17 @@ pub fn analyse(
 ) -> Curve {
     let factors = grid.factors(phase.len(), phase.tau0(), opts.deviation);
     analyse_factors(phase, &factors, opts, progress)
+}
+
+/// [`analyse`] that the caller can stop (see [`analyse_factors_interruptible`]).
+pub fn analyse_interruptible<B>(
+    phase: &Phase,
+    grid: &TauGrid,
+    opts: &Options,
+    progress: &mut dyn FnMut(u64, u64) -> ControlFlow<B>,
+) -> ControlFlow<B, Curve> {
+    let factors = grid.factors(phase.len(), phase.tau0(), opts.deviation);
+    analyse_factors_interruptible(phase, &factors, opts, progress)
 }
 
 /// Deviation values only (no intervals), e.g. for benchmarks: `(m, n, deviation)` per factor.
@@ -199,4 +242,45 @@ pub fn deviations_with(
         .iter()
         .filter_map(|&m| estimators::variance(phase, dev, m).map(|(v, n)| (m, n, v.sqrt())))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn phase() -> Phase {
+        let y: Vec<f64> = crate::testdata::uniform(3).take(20_000).collect();
+        Phase::from_rate(&y, 0.01).unwrap()
+    }
+
+    #[test]
+    fn interruptible_runs_to_the_same_curve_or_stops_early() {
+        let p = phase();
+        for dev in [Deviation::Oadev, Deviation::Mdev] {
+            let opts = Options {
+                deviation: dev,
+                ..Options::default()
+            };
+            let full = analyse(&p, &TauGrid::Octave, &opts, &mut |_, _| {});
+            let mut calls = 0;
+            let same = analyse_interruptible(&p, &TauGrid::Octave, &opts, &mut |_, _| {
+                calls += 1;
+                ControlFlow::<()>::Continue(())
+            });
+            assert_eq!(same, ControlFlow::Continue(full.clone()));
+            assert!(calls >= full.points.len());
+            // Stop at the second progress report: no curve, the caller's value back.
+            let mut seen = 0;
+            let stopped = analyse_interruptible(&p, &TauGrid::Octave, &opts, &mut |_, _| {
+                seen += 1;
+                if seen == 2 {
+                    ControlFlow::Break("stop")
+                } else {
+                    ControlFlow::Continue(())
+                }
+            });
+            assert_eq!(stopped, ControlFlow::Break("stop"));
+            assert_eq!(seen, 2, "{dev:?}: nothing runs after the stop");
+        }
+    }
 }
