@@ -67,6 +67,30 @@ pub fn closure(p: &[Vector3<f64>]) -> (f64, f64) {
     }
 }
 
+/// Horizontal error magnitudes (m) of two trajectories after [`align_pyshoe`].
+fn errors_2d(a: &Aligned) -> Vec<f64> {
+    a.est
+        .iter()
+        .zip(&a.reference)
+        .map(|(e, r)| (e - r).xy().norm())
+        .collect()
+}
+
+/// pyshoe's ARMSE-2D of horizontal error magnitudes: mean of √((dx² + dy²)/2).
+fn armse_of(err2: &[f64]) -> f64 {
+    err2.iter()
+        .map(|d| d / std::f64::consts::SQRT_2)
+        .sum::<f64>()
+        / err2.len() as f64
+}
+
+/// pyshoe's ARMSE-2D (m) of estimated positions `est` against `reference` (m, one per
+/// sample): the mean over samples of √((dx² + dy²)/2) after [`align_pyshoe`]; the same value
+/// as [`Metrics::armse_2d`] from [`evaluate`].
+pub fn armse_2d(est: &[Vector3<f64>], reference: &[Vector3<f64>]) -> Result<f64, Error> {
+    Ok(armse_of(&errors_2d(&align_pyshoe(est, reference)?)))
+}
+
 /// Accuracy of a trajectory against a synchronous reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Metrics {
@@ -108,17 +132,14 @@ pub fn evaluate(
             });
         }
     }
+    let aligned = align_pyshoe(est, reference)?;
+    let err2 = errors_2d(&aligned);
+    let armse_2d = armse_of(&err2);
     let Aligned {
         est: e,
         reference: r,
         rotation: rot,
-    } = align_pyshoe(est, reference)?;
-    let err2: Vec<f64> = e.iter().zip(&r).map(|(a, b)| (a - b).xy().norm()).collect();
-    let armse_2d = err2
-        .iter()
-        .map(|d| d / std::f64::consts::SQRT_2)
-        .sum::<f64>()
-        / n as f64;
+    } = aligned;
     let mean_error_2d = err2.iter().sum::<f64>() / n as f64;
 
     let duration = t[n - 1] - t[0];
@@ -221,6 +242,7 @@ mod tests {
         let v = vec![Vector3::zeros(); 400];
         let m = evaluate(&t, &e, &v, &r).unwrap();
         assert!((m.armse_2d - 0.5 / 2f64.sqrt()).abs() < 1e-12, "{m:?}");
+        assert_eq!(armse_2d(&e, &r).unwrap(), m.armse_2d);
         assert!((m.mean_error_2d - 0.5).abs() < 1e-12);
     }
 
