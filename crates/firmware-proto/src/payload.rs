@@ -169,6 +169,28 @@ impl AuxPayload {
         b[11..13].copy_from_slice(&self.mcu_temp_adc.to_le_bytes());
     }
 
+    /// The payload the firmware sends for these counts: `mag_raw` the magnetometer counts X, Y,
+    /// Z, `temps` the ITG-3200 temperature counts and the CC430 ADC12 reading; each `None`
+    /// clears its valid flag and sends zeros.
+    pub fn from_raw(counter: u16, mag_raw: Option<[i16; 3]>, temps: Option<(i16, u16)>) -> Self {
+        let mut p = Self {
+            counter,
+            ..Self::default()
+        };
+        if let Some(m) = mag_raw {
+            p.flags |= Self::FLAG_MAG_VALID;
+            for (axis, w) in m.iter().enumerate() {
+                p.mag[2 * axis..2 * axis + 2].copy_from_slice(&w.to_be_bytes());
+            }
+        }
+        if let Some((gyro_temp, adc)) = temps {
+            p.flags |= Self::FLAG_TEMPS_VALID;
+            p.gyro_temp = gyro_temp.to_be_bytes();
+            p.mcu_temp_adc = adc;
+        }
+        p
+    }
+
     /// Whether `mag` is valid.
     pub fn mag_valid(&self) -> bool {
         self.flags & Self::FLAG_MAG_VALID != 0

@@ -66,6 +66,21 @@ fn imu_records_carry_consecutive_wrapping_counters() {
     assert_eq!(counters, [65534, 65535, 0, 1]);
 }
 
+#[test]
+fn aux_from_raw_sets_register_bytes_and_flags() {
+    let p = AuxPayload::from_raw(40, Some([256, 255, 2047]), Some((-13200, 2400)));
+    assert_eq!(p.mag, [0x01, 0x00, 0x00, 0xFF, 0x07, 0xFF]);
+    assert_eq!(p.mag_raw(), [256, 255, 2047]);
+    assert_eq!(p.gyro_temp_raw(), -13200);
+    assert_eq!((p.counter, p.mcu_temp_adc), (40, 2400));
+    assert!(p.mag_valid() && p.temps_valid());
+    let none = AuxPayload::from_raw(7, None, None);
+    assert_eq!(none.flags, 0);
+    assert_eq!(none.mag_raw(), [0, 0, 0]);
+    let temps_only = AuxPayload::from_raw(7, None, Some((1, 2)));
+    assert!(!temps_only.mag_valid() && temps_only.temps_valid());
+}
+
 fn sample_packets() -> [RadioPacket; 3] {
     [
         RadioPacket {
