@@ -166,9 +166,9 @@ pub struct AllanResult {
     /// Sample rate of the input (Hz).
     #[pyo3(get)]
     rate: f64,
-    /// Two-sided confidence level of `lo` and `hi`.
+    /// Two-sided confidence level of `lo` and `hi` (None: no bounds were computed).
     #[pyo3(get)]
-    confidence: f64,
+    confidence: Option<f64>,
     /// Whether `x` was "frequency" (rate samples) or "phase" data.
     #[pyo3(get)]
     data: &'static str,
@@ -378,7 +378,7 @@ fn assemble(py: Python<'_>, cols: &[Column], two_d: bool, meta: Meta) -> AllanRe
 struct Meta {
     kind: &'static str,
     rate: f64,
-    confidence: f64,
+    confidence: Option<f64>,
     data: &'static str,
 }
 
@@ -392,16 +392,18 @@ struct Meta {
 /// taus: "octave" (m = 1, 2, 4, …, default), "decade" (1, 2, 5, 10, …), "all", "N/decade",
 ///     or an array of averaging times in s (each rounded to a whole number of samples).
 /// deviation: "oadev" (overlapping Allan, default), "adev", "mdev", "hdev", "ohdev", "totdev".
-/// confidence: two-sided confidence level of `lo`/`hi` (0.683 = 1 σ).
+/// confidence: two-sided confidence level of `lo`/`hi` (0.683 = 1 σ), or None for the
+///     deviations alone (no noise identification, no bounds: the least work).
 /// data: "frequency" (rate samples; "freq" also accepted) or "phase".
 /// alpha: None to identify the noise type at each τ from the data (lag-1 autocorrelation),
-///     or a fixed noise exponent α (−4..2) for the equivalent degrees of freedom.
+///     or a fixed noise exponent α (−4..2) for the equivalent degrees of freedom (e.g. to
+///     reproduce a published table).
 ///
 /// Runs without the GIL; Ctrl-C interrupts it between averaging times.
 /// Raises microimu.Error for a wrong shape, a NaN or infinite sample, a bad option.
 #[pyfunction]
 #[pyo3(
-    signature = (x, rate, taus=None, deviation="oadev", confidence=0.683, data="frequency", alpha=None),
+    signature = (x, rate, taus=None, deviation="oadev", confidence=Some(0.683), data="frequency", alpha=None),
     text_signature = "(x, rate, taus='octave', deviation='oadev', confidence=0.683, data='frequency', alpha=None)"
 )]
 #[allow(clippy::too_many_arguments)]
@@ -411,7 +413,7 @@ pub fn allan(
     rate: f64,
     taus: Option<&Bound<'_, PyAny>>,
     deviation: &str,
-    confidence: f64,
+    confidence: Option<f64>,
     data: &str,
     alpha: Option<i32>,
 ) -> PyResult<AllanResult> {
@@ -425,9 +427,11 @@ pub fn allan(
             "rate: the sample rate must be a positive number of Hz, got {rate}"
         )));
     }
-    if !(confidence > 0.0 && confidence < 1.0) {
+    if let Some(c) = confidence
+        && !(c > 0.0 && c < 1.0)
+    {
         return Err(error(format!(
-            "confidence: {confidence} must be between 0 and 1 (0.683 for 1 σ)"
+            "confidence: {c} must be between 0 and 1 (0.683 for 1 σ), or None for no bounds"
         )));
     }
     let (phase_data, data) = match data {
@@ -439,10 +443,16 @@ pub fn allan(
             )));
         }
     };
-    let noise = match alpha {
-        None => NoiseModel::Identify,
-        Some(a) if (-4..=2).contains(&a) => NoiseModel::Fixed(a),
-        Some(a) => {
+    let noise = match (confidence, alpha) {
+        (None, None) => NoiseModel::None,
+        (None, Some(_)) => {
+            return Err(error(
+                "alpha sets the noise type of the confidence bounds; give a confidence level too",
+            ));
+        }
+        (Some(_), None) => NoiseModel::Identify,
+        (Some(_), Some(a)) if (-4..=2).contains(&a) => NoiseModel::Fixed(a),
+        (Some(_), Some(a)) => {
             return Err(error(format!(
                 "alpha: noise exponent {a} is outside -4..2 (or None to identify it)"
             )));
@@ -452,7 +462,7 @@ pub fn allan(
     let (series, two_d) = columns(x)?;
     let opts = Options {
         deviation: dev,
-        confidence,
+        confidence: confidence.unwrap_or(::allan::edf::ONE_SIGMA),
         noise,
     };
     let tau0 = 1.0 / rate;

@@ -233,6 +233,16 @@ def test_result_attributes() -> None:
     assert "hdev" in repr(r) and "N=" in repr(r.noise())
 
 
+def test_without_bounds_the_deviations_are_the_same() -> None:
+    x = series()
+    full = microimu.allan(x, 10.0)
+    bare = microimu.allan(x, 10.0, confidence=None)
+    np.testing.assert_array_equal(bare.deviation, full.deviation)
+    np.testing.assert_array_equal(bare.n, full.n)
+    assert np.isnan(bare.lo).all() and np.isnan(bare.hi).all() and np.isnan(bare.alpha).all()
+    assert bare.confidence is None and bare.noise().N == full.noise().N
+
+
 def error_of(call, *args, **kwargs) -> str:
     with pytest.raises(microimu.Error) as e:
         call(*args, **kwargs)
@@ -269,6 +279,7 @@ def test_bad_input_is_refused_with_the_argument_named() -> None:
     assert "taus" in error_of(microimu.allan, x, 1.0, taus=[[1.0]])
     assert "too short" in error_of(microimu.allan, x, 1.0, taus=[1e6])
     assert "alpha" in error_of(microimu.allan, x, 1.0, alpha=3)
+    assert "confidence level" in error_of(microimu.allan, x, 1.0, confidence=None, alpha=0)
     assert "column 3" in error_of(microimu.allan(x, 1.0).noise, 3)
     # A wrong Python type is a TypeError, as for any Python function.
     with pytest.raises(TypeError):

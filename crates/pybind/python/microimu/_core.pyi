@@ -74,7 +74,7 @@ class AllanResult:
     def rate(self) -> float:
         """Sample rate of the input in Hz."""
     @property
-    def confidence(self) -> float:
+    def confidence(self) -> float | None:
         """Two-sided confidence level of lo and hi."""
     @property
     def data(self) -> str:
@@ -133,7 +133,7 @@ def allan(
     rate: float,
     taus: str | ArrayLike = "octave",
     deviation: str = "oadev",
-    confidence: float = 0.683,
+    confidence: float | None = 0.683,
     data: str = "frequency",
     alpha: int | None = None,
 ) -> AllanResult:
