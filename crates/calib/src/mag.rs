@@ -62,7 +62,7 @@ pub struct MagFit {
     pub method: Method,
     /// True when the L1 fit needed the diagonal-dominance constraint to stay an ellipsoid.
     pub constrained: bool,
-    /// Number of samples.
+    /// Number of samples given (statistics are over the `n − rejected` kept).
     pub n: usize,
     /// Loss of the geometric refinement, if one was applied ([`refine`]).
     pub refined: Option<Loss>,
@@ -184,6 +184,17 @@ fn ellipsoid(v: &V10, nm: &Norm) -> Option<(Matrix3<f64>, Vector3<f64>)> {
 /// The paper's algebraic SVD fit.
 pub fn fit_svd(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
     check(samples)?;
+    let (l, b) = svd_ellipsoid(samples)?.ok_or_else(|| {
+        Error::Degenerate(
+            "the least-squares quadric is not an ellipsoid (outliers or too little rotation); try the L1 fit".into(),
+        )
+    })?;
+    finish(samples, l, b, field_ut, Method::Svd, false, Loss::L2)
+}
+
+/// The paper's algebraic least-squares ellipsoid (unit sphere after `L (x − b)`), or None when
+/// the quadric is not an ellipsoid.
+fn svd_ellipsoid(samples: &[[f64; 3]]) -> Result<Option<(Matrix3<f64>, Vector3<f64>)>> {
     let nm = normalisation(samples, false)?;
     let mut scatter = SMatrix::<f64, 10, 10>::zeros();
     for s in samples {
@@ -194,12 +205,7 @@ pub fn fit_svd(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
     let e = scatter.symmetric_eigen();
     let imin = e.eigenvalues.imin();
     let v: V10 = e.eigenvectors.column(imin).into_owned();
-    let (l, b) = ellipsoid(&v, &nm).ok_or_else(|| {
-        Error::Degenerate(
-            "the least-squares quadric is not an ellipsoid (outliers or too little rotation); try the L1 fit".into(),
-        )
-    })?;
-    finish(samples, l, b, field_ut, Method::Svd, false, Loss::L2)
+    Ok(ellipsoid(&v, &nm))
 }
 
 /// Solves min Σ|Dᵢv| s.t. trace(M) = 1 (and diagonal dominance of M when `dd`).
@@ -483,47 +489,248 @@ pub fn refine(samples: &[[f64; 3]], start: &MagFit, loss: Loss) -> Result<MagFit
 /// Residuals beyond this many robust standard deviations count as gross outliers in [`fit_robust`].
 pub const OUTLIER_SIGMAS: f64 = 10.0;
 
-/// The default magnetometer fit: robust first, efficient last. The L1 algebraic LP gives a start
-/// that gross outliers cannot move; a geometric Huber refinement follows; samples whose norm
-/// residual then exceeds 10 robust standard deviations are set aside (gross spikes only: hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good samples) and a
-/// final geometric least-squares refinement on the rest minimises the norm spread itself.
-/// Statistics in the result are over all samples.
+/// Largest share of samples [`fit_robust`] sets aside as gross outliers; past it, it refuses
+/// (tested with 1 %, 5 % and 10 % spikes in `tests/mag_outliers.rs`).
+pub const MAX_OUTLIER_FRACTION: f64 = 0.2;
+
+/// Smallest spread of the calibrated samples' directions (√(2 λ₂) of their second moment, λ₂ its
+/// middle eigenvalue: 1 for a full circle, √(2/3) all over the sphere, ≈ θ/√2 for a cap of
+/// half-angle θ, 0 for directions along one line) that
+/// [`fit_robust`] accepts. A collapsed correction (the ellipsoid fitted to a few spikes, a sphere
+/// far away through the data) maps every sample to nearly one vector, with a tiny norm spread
+/// that looks like a perfect fit.
+pub const MIN_DIRECTION_SPREAD: f64 = 0.05;
+
+/// Random subsets tried by [`consensus`], and their size.
+const CONSENSUS_TRIALS: usize = 1000;
+const CONSENSUS_SUBSET: usize = 12;
+/// Samples [`consensus`] scores each candidate on (a fixed stride through larger recordings).
+const CONSENSUS_SCORED: usize = 5000;
+
+/// Least-median-of-squares consensus: the ellipsoid through random subsets of
+/// [`CONSENSUS_SUBSET`] samples with the smallest median norm residual, and the samples within
+/// [`OUTLIER_SIGMAS`] robust standard deviations of it. A fifth of the samples being spikes still
+/// leaves about one subset in a hundred clean, and one clean subset is enough; the L1 fit alone
+/// is moved by a few percent of moderate spikes. Deterministic (fixed seed).
+fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let n = samples.len();
+    if n < 2 * CONSENSUS_SUBSET {
+        return samples.to_vec();
+    }
+    // splitmix64: a dozen lines instead of a random-number dependency for index picking.
+    let mut state = 0x006d_6167_5f66_6974_u64;
+    let mut next = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let pool = spread_out(samples);
+    if pool.len() < 2 * CONSENSUS_SUBSET {
+        return samples.to_vec();
+    }
+    let stride = pool.len().div_ceil(CONSENSUS_SCORED).max(1);
+    let scored: Vec<Vector3<f64>> = pool
+        .iter()
+        .step_by(stride)
+        .map(|&i| Vector3::from(samples[i]))
+        .collect();
+    let residuals = |l: &Matrix3<f64>, b: &Vector3<f64>, x: &[Vector3<f64>]| -> DVector<f64> {
+        DVector::from_iterator(x.len(), x.iter().map(|m| (l * (m - b)).norm() - 1.0))
+    };
+    let mut best: Option<(f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let mut subset = Vec::with_capacity(CONSENSUS_SUBSET);
+    let mut chosen: Vec<usize> = Vec::with_capacity(CONSENSUS_SUBSET);
+    for _ in 0..CONSENSUS_TRIALS {
+        chosen.clear();
+        while chosen.len() < CONSENSUS_SUBSET {
+            let i = pool[(next() % pool.len() as u64) as usize];
+            if !chosen.contains(&i) {
+                chosen.push(i);
+            }
+        }
+        subset.clear();
+        subset.extend(chosen.iter().map(|&i| samples[i]));
+        let Ok(Some((l, b))) = svd_ellipsoid(&subset) else {
+            continue;
+        };
+        // Scored in the data's units (the relative residual times the ellipsoid's mean radius,
+        // det(L)^(-1/3)): a relative residual favours huge ellipsoids, which a subset holding a
+        // spike gives, with the good samples a small, nearly flat patch of their surface, all
+        // calibrated to about one direction. Such a candidate is no candidate either.
+        let score =
+            lsq::robust_scale(&residuals(&l, &b, &scored)) * l.determinant().abs().powf(-1.0 / 3.0);
+        if score.is_finite()
+            && best.as_ref().is_none_or(|(s, _, _)| score < *s)
+            && direction_spread(scored.iter().map(|m| l * (m - b))) >= MIN_DIRECTION_SPREAD
+        {
+            best = Some((score, l, b));
+        }
+    }
+    let Some((_, mut l, mut b)) = best else {
+        return samples.to_vec();
+    };
+    let all: Vec<Vector3<f64>> = samples.iter().map(|s| Vector3::from(*s)).collect();
+    let within = |l: &Matrix3<f64>, b: &Vector3<f64>| -> Vec<[f64; 3]> {
+        let r = residuals(l, b, &all);
+        let lim = OUTLIER_SIGMAS * scale_over(&r, &pool);
+        samples
+            .iter()
+            .zip(r.iter())
+            .filter(|(_, e)| e.abs() <= lim)
+            .map(|(m, _)| *m)
+            .collect()
+    };
+    // Concentration steps: the best subset's ellipsoid fits the median well but may be off at
+    // the edges of the data it never saw (a fit through 20 samples of a partial rotation); the
+    // fit through all its inliers is not, and choosing the inliers again from that fit brings
+    // back the good samples the first choice missed.
+    let mut kept = within(&l, &b);
+    for _ in 0..CONCENTRATION_STEPS {
+        let Ok(Some((l2, b2))) = svd_ellipsoid(&kept) else {
+            break;
+        };
+        (l, b) = (l2, b2);
+        let again = within(&l, &b);
+        let done = again.len() == kept.len();
+        kept = again;
+        if done {
+            break;
+        }
+    }
+    kept
+}
+
+/// Cells per axis of the grid [`spread_out`] thins the samples on, over the widest axis's
+/// interquartile range.
+const THIN_CELLS: f64 = 10.0;
+
+/// Indices of one sample per grid cell (the first): the consensus must weigh the rotation's
+/// shape, not where the sensor rested longest. A recording resting in one pose for most of its
+/// length puts most samples on one spot, and any ellipsoid through that spot would have a
+/// median residual of nearly nothing. Spikes keep a cell each, so their share grows a little.
+fn spread_out(samples: &[[f64; 3]]) -> Vec<usize> {
+    let quartiles = |a: usize| {
+        let mut v: Vec<f64> = samples.iter().map(|s| s[a]).collect();
+        v.sort_by(f64::total_cmp);
+        v[3 * v.len() / 4] - v[v.len() / 4]
+    };
+    let cell = (0..3).map(quartiles).fold(0.0, f64::max) / THIN_CELLS;
+    if !(cell > 0.0 && cell.is_finite()) {
+        return (0..samples.len()).collect();
+    }
+    let mut seen = std::collections::HashSet::new();
+    (0..samples.len())
+        .filter(|&i| {
+            // Cells far outside any sensor's range saturate; they stay distinct from the data.
+            let key: [i64; 3] = std::array::from_fn(|a| (samples[i][a] / cell).floor() as i64);
+            seen.insert(key)
+        })
+        .collect()
+}
+
+/// The robust scale of the residuals `r` at the samples `at` (see [`spread_out`]).
+fn scale_over(r: &DVector<f64>, at: &[usize]) -> f64 {
+    lsq::robust_scale(&DVector::from_iterator(at.len(), at.iter().map(|&i| r[i])))
+}
+
+/// Refits of [`consensus`] on its own inliers (it stops earlier once they no longer change).
+const CONCENTRATION_STEPS: usize = 5;
+
+/// √(2 λ₂) of the directions' second moment E[u uᵀ], λ₂ its middle eigenvalue (see
+/// [`MIN_DIRECTION_SPREAD`]). Axial, so that a correction that maps every sample to ± one
+/// vector (rank one) counts as collapsed although its directions average to zero.
+fn direction_spread(v: impl Iterator<Item = Vector3<f64>>) -> f64 {
+    let (mut m, mut n) = (Matrix3::zeros(), 0.0);
+    for u in v.filter_map(|x| x.try_normalize(f64::MIN_POSITIVE)) {
+        m += u * u.transpose();
+        n += 1.0;
+    }
+    if n == 0.0 {
+        return 0.0;
+    }
+    let mut e: Vec<f64> = (m / n).symmetric_eigenvalues().iter().copied().collect();
+    e.sort_by(f64::total_cmp);
+    (2.0 * e[1].max(0.0)).sqrt()
+}
+
+/// The default magnetometer fit: robust first, efficient last. A least-median consensus over
+/// random subsets (scored in the data's units, collapsed candidates refused) picks the samples
+/// that seed the fit, so that no spike, however large, reaches it; the L1 algebraic LP on them
+/// gives a start; a geometric Huber refinement follows; every sample whose
+/// norm residual then exceeds 10 robust standard deviations are set aside too (gross spikes only:
+/// hand-rotated real data has heavier tails than Gaussian noise, so a tighter cut drops good
+/// samples) and a final geometric least-squares refinement on the rest minimises the norm spread
+/// itself. Statistics in the result are over the samples kept; [`MagFit::rejected`] counts the
+/// others. Refuses (rather than report a collapsed correction as a good one) when more than
+/// [`MAX_OUTLIER_FRACTION`] of the samples are outliers or the calibrated directions collapse
+/// ([`MIN_DIRECTION_SPREAD`]).
 pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit> {
-    let start = fit_l1(samples, field_ut)?;
-    let hub = refine(samples, &start, Loss::Huber)?;
+    check(samples)?;
+    let total = samples.len();
+    let too_many = |kept: usize| {
+        let out = total - kept;
+        Error::Degenerate(format!(
+            "{out} of {total} magnetometer samples ({:.1} %) are gross outliers, more than the robust fit tolerates ({:.0} %): remove the spikes or check the sensor and its connection",
+            100.0 * out as f64 / total as f64,
+            100.0 * MAX_OUTLIER_FRACTION
+        ))
+    };
+    let tolerated = |kept: usize| (total - kept) as f64 <= MAX_OUTLIER_FRACTION * total as f64;
+    // The consensus only seeds the fit: the final cut below looks at every sample again, with
+    // the refined fit. (A cut by distance from the median before any fit would be cheaper, but
+    // a recording that rests in one pose for most of its length has a median distance of a few
+    // noise widths, and such a cut drops the whole rotation.)
+    let seed = consensus(samples);
+    if seed.len() < MIN_SAMPLES {
+        return Err(too_many(seed.len()));
+    }
+    let start = fit_l1(&seed, field_ut)?;
+    let hub = refine(&seed, &start, Loss::Huber)?;
     let c = hub
         .triad
         .correction()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
     let f = field_ut.unwrap_or(1.0);
     let r: DVector<f64> = DVector::from_iterator(
-        samples.len(),
+        total,
         samples
             .iter()
             .map(|m| (c * Vector3::from(*m) - hub.triad.b).norm() / f - 1.0),
     );
-    let lim = OUTLIER_SIGMAS * lsq::robust_scale(&r);
+    let lim = OUTLIER_SIGMAS * scale_over(&r, &spread_out(samples));
     let inliers: Vec<[f64; 3]> = samples
         .iter()
         .zip(r.iter())
         .filter(|(_, e)| e.abs() <= lim)
         .map(|(m, _)| *m)
         .collect();
-    if inliers.len() < MIN_SAMPLES {
-        return Ok(hub);
+    if !tolerated(inliers.len()) {
+        return Err(too_many(inliers.len()));
     }
-    let fin = refine(&inliers, &hub, Loss::L2)?;
+    let fin = if inliers.len() < MIN_SAMPLES {
+        hub
+    } else {
+        refine(&inliers, &hub, Loss::L2)?
+    };
     let c = fin
         .triad
         .correction()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?;
+    let spread = direction_spread(inliers.iter().map(|m| c * Vector3::from(*m) - fin.triad.b));
+    if spread < MIN_DIRECTION_SPREAD {
+        return Err(Error::Degenerate(format!(
+            "the fit collapsed: the calibrated samples all point nearly the same way (direction spread {spread:.4} < {MIN_DIRECTION_SPREAD}); the data hold more gross outliers than the fit can set aside, or the sensor was hardly rotated"
+        )));
+    }
     let l = c / f;
     let b = c
         .try_inverse()
         .ok_or_else(|| Error::Degenerate("singular soft-iron matrix".into()))?
         * fin.triad.b;
     let mut out = finish(
-        samples,
+        &inliers,
         l,
         b,
         field_ut,
@@ -534,7 +741,8 @@ pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit>
     out.s_std = fin.s_std;
     out.b_std = fin.b_std;
     out.refined = Some(Loss::L2);
-    out.rejected = samples.len() - inliers.len();
+    out.n = total;
+    out.rejected = total - inliers.len();
     Ok(out)
 }
 
@@ -544,4 +752,45 @@ pub fn relative_spread(v: &[f64]) -> f64 {
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
     if m != 0.0 { var.sqrt() / m } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn direction_spread_tells_a_sphere_from_a_collapsed_map() {
+        // Directions over the whole sphere (the 14 face and corner directions of a cube).
+        let mut v = Vec::new();
+        for a in 0..3 {
+            for s in [-1.0, 1.0] {
+                let mut u = Vector3::zeros();
+                u[a] = s;
+                v.push(u);
+            }
+        }
+        for x in [-1.0, 1.0] {
+            for y in [-1.0, 1.0] {
+                for z in [-1.0, 1.0] {
+                    v.push(Vector3::new(x, y, z));
+                }
+            }
+        }
+        assert!((direction_spread(v.iter().copied()) - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
+        // What a collapsed correction gives: every sample mapped to nearly one vector.
+        let collapsed = v.iter().map(|u| Vector3::new(1.0, 0.0, 0.0) + 1e-3 * u);
+        assert!(direction_spread(collapsed) < 1e-2 && MIN_DIRECTION_SPREAD > 1e-2);
+        // And to ± one vector (a rank-one correction), which averages to zero.
+        let signed = v
+            .iter()
+            .map(|u| u[0].signum().max(0.0) * 2.0 - 1.0)
+            .map(|s| Vector3::new(s, 1e-3, 0.0));
+        assert!(direction_spread(signed) < 1e-2);
+        // A full circle (a rotation about one axis only) is not collapsed.
+        let ring = (0..36).map(|k| {
+            let a = f64::from(k) * std::f64::consts::PI / 18.0;
+            Vector3::new(a.cos(), a.sin(), 0.0)
+        });
+        assert!((direction_spread(ring) - 1.0).abs() < 1e-12);
+    }
 }
