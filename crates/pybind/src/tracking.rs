@@ -4,10 +4,7 @@
 //! `ekf::track::track` bit for bit at the same nominal rate (ekf's `tests/online.rs`), so a
 //! whole record can be processed in chunks, with a look for Ctrl-C between chunks.
 
-use ekf::detect::{AdaptiveConfig, Detector, ShoeWeights};
-use ekf::eskf::EskfConfig;
-use ekf::mag::MagConfig;
-use ekf::track::{self, Filter, Gravity, OnlineTracker as Tracker, TrackConfig};
+use ekf::track::{self as ekf_track, Gravity, OnlineTracker as Tracker, TrackConfig};
 use ekf::{ImuSample, NavState};
 use nalgebra::Vector3;
 use numpy::ndarray::Ix0;
@@ -17,8 +14,11 @@ use pyo3::types::{PyDict, PyDictMethods};
 
 use crate::convert::{self, Input, array1, array2, input, same_rows, view1, view2};
 use crate::detach::detached;
-use crate::error::error;
+use crate::calibration::Calibration;
+use crate::error::{error, library};
 use crate::metrics::Metrics;
+use crate::rec::Recording;
+use offline::track::{DetectorKind, FilterKind, TrackOptions};
 
 /// Samples pushed between two looks for Ctrl-C (≈ 1 ms of work).
 const CHUNK: usize = 4096;
@@ -55,8 +55,9 @@ fn option<'py, T: FromPyObjectOwned<'py>>(
 
 use pyo3::conversion::FromPyObjectOwned;
 
-/// The tracker configuration for `filter` and the keyword options, as `basestation track`
-/// builds it from its flags (same defaults, same refusals).
+/// The tracker configuration for `filter` and the keyword options: `offline::track::config`
+/// (what `basestation track` builds from its flags: same defaults, same refusals), then the
+/// tracker settings the command line does not expose.
 pub(crate) fn config(filter: &str, options: Option<&Bound<'_, PyDict>>) -> PyResult<TrackConfig> {
     if let Some(d) = options {
         for key in d.keys() {
@@ -69,30 +70,16 @@ pub(crate) fn config(filter: &str, options: Option<&Bound<'_, PyDict>>) -> PyRes
             }
         }
     }
-    let mut cfg = match filter {
-        "eskf" => TrackConfig::default(),
-        "paper" => TrackConfig::paper(),
-        other => {
-            return Err(error(format!(
-                "filter: unknown {other:?}; use \"eskf\" (15-state error-state EKF) or \"paper\" \
-                 (the paper's orientation filter)"
-            )));
-        }
-    };
-    let zaru: Option<f64> = option(options, "zaru", "a standard deviation in rad/s")?;
-    let mag_heading: bool = option(options, "mag_heading", "True or False")?.unwrap_or(false);
-    if let Filter::Eskf(e) = &mut cfg.filter {
-        *e = EskfConfig {
-            zaru_std: zaru,
-            mag: mag_heading.then(MagConfig::default),
-            ..*e
-        };
-    } else if zaru.is_some() || mag_heading {
-        return Err(error("zaru and mag_heading apply to filter=\"eskf\" only"));
-    }
     let detector: Option<String> = option(options, "detector", "a detector name")?;
-    let threshold: Option<f64> = option(options, "threshold", "a number")?;
-    set_detector(&mut cfg, detector.as_deref(), threshold)?;
+    let opts = TrackOptions {
+        filter: filter_kind(filter)?,
+        detector: detector.as_deref().map(detector_kind).transpose()?,
+        threshold: option(options, "threshold", "a number")?,
+        zaru: option(options, "zaru", "a standard deviation in rad/s")?,
+        mag_heading: option(options, "mag_heading", "True or False")?.unwrap_or(false),
+        ..TrackOptions::default()
+    };
+    let mut cfg = offline::track::config(&opts).map_err(|e| library(&e))?;
     if let Some(w) = option(options, "align_window", "a duration in s")? {
         cfg.align_window = w;
     }
@@ -108,49 +95,21 @@ pub(crate) fn config(filter: &str, options: Option<&Bound<'_, PyDict>>) -> PyRes
     Ok(cfg)
 }
 
-fn set_detector(cfg: &mut TrackConfig, detector: Option<&str>, thr: Option<f64>) -> PyResult<()> {
-    if let Some(d) = detector {
-        cfg.detector = match d {
-            "adaptive" => {
-                if thr.is_some() {
-                    return Err(error("threshold does not apply to the adaptive detector"));
-                }
-                Detector::Adaptive(AdaptiveConfig::default())
-            }
-            "shoe" => Detector::Shoe {
-                window: 0.025,
-                weights: ShoeWeights::default(),
-                threshold: thr.unwrap_or(8.5e7),
-            },
-            "are" => Detector::Are {
-                window: 0.025,
-                threshold: thr.unwrap_or(0.55),
-            },
-            "mv" => Detector::Mv {
-                window: 0.025,
-                threshold: thr.unwrap_or(0.5),
-            },
-            "gyro" => Detector::GyroNorm {
-                threshold: thr.unwrap_or(0.6),
-            },
-            other => {
-                return Err(error(format!(
-                    "detector: unknown {other:?}; use adaptive, shoe, are, mv or gyro"
-                )));
-            }
-        };
-    } else if let Some(t) = thr {
-        match &mut cfg.detector {
-            Detector::GyroNorm { threshold } => *threshold = t,
-            _ => {
-                return Err(error(
-                    "threshold needs a fixed-threshold detector: give detector=\"shoe\", \"are\", \
-                     \"mv\" or \"gyro\"",
-                ));
-            }
-        }
-    }
-    Ok(())
+fn filter_kind(filter: &str) -> PyResult<FilterKind> {
+    filter.parse().map_err(|_| {
+        error(format!(
+            "filter: unknown {filter:?}; use \"eskf\" (15-state error-state EKF) or \"paper\" \
+             (the paper's orientation filter)"
+        ))
+    })
+}
+
+fn detector_kind(detector: &str) -> PyResult<DetectorKind> {
+    detector.parse().map_err(|_| {
+        error(format!(
+            "detector: unknown {detector:?}; use adaptive, shoe, are, mv or gyro"
+        ))
+    })
 }
 
 /// Time stamps: shape (N,), or a scalar for one sample when `one` is set.
@@ -226,8 +185,8 @@ fn run_record(
     cfg: &TrackConfig,
     stop: &mut dyn FnMut() -> bool,
 ) -> Result<Option<Vec<NavState>>, ekf::Error> {
-    track::validate(samples)?;
-    let rate = track::nominal_rate(samples).unwrap_or(1.0);
+    ekf_track::validate(samples)?;
+    let rate = ekf_track::nominal_rate(samples).unwrap_or(1.0);
     let mut tracker = Tracker::new(cfg, rate)?;
     let mut out = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(CHUNK) {
@@ -500,4 +459,64 @@ impl OnlineTracker {
             self.inner.samples_in()
         )
     }
+}
+
+/// Tracks a foot-mounted IMU recording (paper section V): zero-velocity-aided inertial
+/// navigation, one state per input sample. The function behind `basestation track`
+/// (offline::track::track): the same options give the same trajectory as its output file.
+///
+/// rec: a Recording with t (s), ax..az (m/s²), gx..gz (rad/s), optionally mx..mz (µT).
+/// filter: "eskf" (15-state error-state EKF, default) or "paper" (the paper's filter).
+/// detector: "adaptive", "shoe", "are", "mv" or "gyro"; None: adaptive for eskf, gyro for
+///     paper.
+/// calibration: a Calibration applied to the sensor columns first (temperature drift from the
+///     temp column, then each section), as `track --calibration`.
+/// threshold: threshold of a fixed-threshold detector, in its unit (see OnlineTracker).
+/// zaru: eskf only: zero-angular-rate update in stance with this standard deviation, rad/s.
+/// mag_heading: eskf only: magnetometer heading updates while the field is undisturbed.
+/// gyro_bias_from_rest: start the gyro-bias estimate at the mean rate of the initial rest
+///     (≥ 0.5 s of stance at the start); for an uncalibrated gyro.
+/// smooth: eskf only: forward filter then a backward RTS pass over the whole run (about
+///     1.4 kB of memory per sample, at most 1,000,000 samples).
+///
+/// Runs without the GIL. Raises microimu.Error naming the row of a NaN or of a time that does
+/// not increase, a missing column or a bad option.
+#[pyfunction]
+#[pyo3(signature = (rec, filter="eskf", detector=None, *, calibration=None, threshold=None, zaru=None, mag_heading=false, gyro_bias_from_rest=false, smooth=false))]
+#[allow(clippy::too_many_arguments)]
+pub fn track<'py>(
+    py: Python<'py>,
+    rec: &Bound<'py, Recording>,
+    filter: &str,
+    detector: Option<&str>,
+    calibration: Option<&Bound<'py, Calibration>>,
+    threshold: Option<f64>,
+    zaru: Option<f64>,
+    mag_heading: bool,
+    gyro_bias_from_rest: bool,
+    smooth: bool,
+) -> PyResult<Trajectory> {
+    let opts = TrackOptions {
+        filter: filter_kind(filter)?,
+        detector: detector.map(detector_kind).transpose()?,
+        threshold,
+        zaru,
+        mag_heading,
+        gyro_bias_from_rest,
+        smooth,
+    };
+    let r = rec.get();
+    let input = r.name();
+    let cal = match calibration {
+        Some(c) => Some(c.try_borrow()?.file().clone()),
+        None => None,
+    };
+    let inner = &r.inner;
+    let mut notices = Vec::new();
+    let tracked = py.detach(|| {
+        offline::track::track(inner, &input, cal.as_ref(), &opts, &mut |n| notices.push(n))
+    });
+    crate::notices::warn(py, &notices)?;
+    let tracked = tracked.map_err(|e| library(&e))?;
+    Ok(Trajectory::new(py, tracked.track.states))
 }
