@@ -16,7 +16,7 @@ use crate::convert::{array1, input, same_rows, view1, view2};
 use crate::error::{error, file_error, library, recording as rec_err};
 
 /// What a recording built from arrays is called in messages and calibration provenance.
-pub(crate) const FROM_ARRAYS: &str = "recording (from arrays)";
+pub(crate) const FROM_ARRAYS: &str = "recording (in memory)";
 
 /// The file system path of a `str` or `os.PathLike` argument.
 pub(crate) fn path_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<PathBuf> {

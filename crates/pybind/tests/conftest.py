@@ -10,6 +10,7 @@ through MICROIMU_REPO (the repository root), or relative to this file when it ru
 """
 
 import os
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -62,3 +63,45 @@ def allan_data(repo: Path) -> Path:
 def proto_vectors(repo: Path) -> Path:
     """The wire protocol's byte-exact test vectors."""
     return repo / "crates" / "firmware-proto" / "tests" / "vectors" / "protocol_v1.json"
+
+
+@pytest.fixture(scope="session")
+def calib_data(repo: Path) -> Path:
+    """crates/calib/tests/data: imu_tk's Xsens recording, two magnetometer rotations."""
+    return repo / "crates" / "calib" / "tests" / "data"
+
+
+@pytest.fixture(scope="session")
+def ekf_data(repo: Path) -> Path:
+    """crates/ekf/tests/data: two PyShoe VICON trials with reference positions."""
+    return repo / "crates" / "ekf" / "tests" / "data"
+
+
+@pytest.fixture(scope="session")
+def basestation(repo: Path):
+    """Runs the `basestation` command-line tool (the CLI whose results the package must equal).
+
+    Found through MICROIMU_BASESTATION, else in $CARGO_TARGET_DIR/debug or the repository's
+    target/debug (built by `cargo build -p basestation` or scripts/test).
+    """
+    env = os.environ.get("MICROIMU_BASESTATION")
+    if env:
+        exe = Path(env)
+    else:
+        targets = [Path(os.environ["CARGO_TARGET_DIR"])] if "CARGO_TARGET_DIR" in os.environ else []
+        targets.append(repo / "target")
+        exe = next((t / "debug" / "basestation" for t in targets
+                    if (t / "debug" / "basestation").is_file()), targets[-1] / "debug" / "basestation")
+    if not exe.is_file():
+        raise RuntimeError(
+            f"basestation not found at {exe}: run `cargo build -p basestation` or set "
+            "MICROIMU_BASESTATION to the binary"
+        )
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        r = subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise AssertionError(f"basestation {' '.join(map(str, args))} failed:\n{r.stderr}")
+        return r
+
+    return run
