@@ -91,10 +91,9 @@ impl FeedWriter {
         }
         let data = std::mem::replace(&mut self.buf, Vec::with_capacity(CHUNK + 128));
         if self.feed.stopping() || !self.feed.replay(self.stream, t, data) {
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::Interrupted,
-                "daemon stopping",
-            ));
+            // Not `Interrupted`: `write_all` retries on that kind, and the simulation would
+            // never see the stop.
+            return Err(std::io::Error::other("daemon stopping"));
         }
         Ok(())
     }
@@ -195,6 +194,8 @@ pub fn spawn_experiment(
                 res.stats = Some(stats);
                 feed.close(stream, None);
             }
+            // Stopped on request: an end, not a failure.
+            Err(_) if feed.stopping() => feed.close(stream, None),
             Err(e) => {
                 res.error = Some(e.to_string());
                 feed.close(stream, Some(e.to_string()));

@@ -139,3 +139,21 @@ fn a_recording_that_cannot_be_created_stops_the_start_naming_it() {
     );
     assert!(e.contains("rec.mcap"), "{e}");
 }
+
+#[test]
+fn a_real_time_simulation_ends_at_stop_as_a_normal_end() {
+    // Ten minutes of real time: the run can only end this test by seeing the stop.
+    let mut config = DaemonConfig::new(vec!["sim:static,duration_s=600".parse().unwrap()]);
+    config.realtime = true;
+    let tap = daemon::Tap::default();
+    let sub = tap.subscribe();
+    let d = Daemon::start(config.with_tap(tap)).unwrap();
+    // Stop once samples flow.
+    while sub.recv().unwrap().samples.is_empty() {}
+    d.stop();
+    let s = d.join().unwrap();
+    let st = &s.streams[0];
+    assert_eq!(st.failure, None, "a stop is not a failure");
+    let samples = st.devices[0].samples;
+    assert!(samples > 0 && samples < 600 * 640, "{samples} samples");
+}
