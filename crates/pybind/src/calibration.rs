@@ -835,7 +835,9 @@ fn fit(
 ///
 /// Runs without the GIL. Raises microimu.Error naming the column, row or problem.
 #[pyfunction]
-#[pyo3(signature = (rec, *, gravity=calib::accel::STANDARD_GRAVITY, loss="huber", full_scale=None, window_s=1.0, threshold=6.0, init_rest_s=None, min_pose_s=1.0))]
+// 9.80665 m/s² is calib::accel::STANDARD_GRAVITY, the CLI's default (a path cannot be a
+// Python default); the CLI-equality tests would see any difference.
+#[pyo3(signature = (rec, *, gravity=9.80665, loss="huber", full_scale=None, window_s=1.0, threshold=6.0, init_rest_s=None, min_pose_s=1.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_accel(
     py: Python<'_>,

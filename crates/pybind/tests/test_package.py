@@ -48,6 +48,14 @@ r: microimu.AllanResult = microimu.allan(np.zeros(100), 10.0, taus=[0.1, 0.2])
 n: float | None = r.noise().N
 q = microimu.orientation(np.arange(3.0), np.zeros((3, 3)), np.zeros((3, 3)))
 frames = microimu.StreamDecoder().feed(b"\\x00")
+rec = microimu.Recording.from_arrays(t=np.arange(3.0), accel=np.zeros((3, 3)), gyro=[[0, 0, 0]] * 3)
+acc: microimu.TriadSection = microimu.calibrate_accel(rec, loss="l2")
+cal = microimu.Calibration(accel=acc)
+fixed: microimu.Recording = cal.apply(rec)
+path: np.ndarray = microimu.track(fixed, calibration=cal).position
+with microimu.Daemon(["sim:static"], duration_s=1.0) as d:
+    for b in d:
+        g: np.ndarray = b.gyro
 """
 
 BAD = """
