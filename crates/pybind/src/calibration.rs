@@ -380,7 +380,10 @@ impl TemperatureSection {
             return Ok(None);
         };
         let d = PyDict::new(py);
-        d.set_item("temperature", array1(py, bins.iter().map(|b| b.0).collect()))?;
+        d.set_item(
+            "temperature",
+            array1(py, bins.iter().map(|b| b.0).collect()),
+        )?;
         let means: Vec<[f64; 3]> = bins.iter().map(|b| b.1).collect();
         d.set_item("mean", rows3(py, &means))?;
         d.set_item(
@@ -597,7 +600,12 @@ impl Calibration {
     /// `basestation apply` (offline::apply::apply). Sections whose columns the recording lacks
     /// are skipped with a warning; none applying raises microimu.Error.
     #[pyo3(signature = (rec, temp_column="temp"))]
-    fn apply(&self, py: Python<'_>, rec: &Bound<'_, Recording>, temp_column: &str) -> PyResult<Recording> {
+    fn apply(
+        &self,
+        py: Python<'_>,
+        rec: &Bound<'_, Recording>,
+        temp_column: &str,
+    ) -> PyResult<Recording> {
         let r = rec.get();
         let input = r.name();
         let opts = offline::apply::ApplyOptions {
@@ -733,7 +741,9 @@ fn options(c: &Common) -> PyResult<CalibrateOptions> {
     })?;
     for (name, v) in [("window_s", c.window_s), ("min_pose_s", c.min_pose_s)] {
         if !(v.is_finite() && v > 0.0) {
-            return Err(error(format!("{name}: expected a positive duration in s, got {v}")));
+            return Err(error(format!(
+                "{name}: expected a positive duration in s, got {v}"
+            )));
         }
     }
     if !(c.threshold.is_finite() && c.threshold > 0.0) {
@@ -777,9 +787,15 @@ fn fit(
     let inner = &rec.inner;
     let mut notices = Vec::new();
     let c = py.detach(|| {
-        lib::calibrate(kind, inner, &input, existing, existing_name, opts, &mut |n| {
-            notices.push(n)
-        })
+        lib::calibrate(
+            kind,
+            inner,
+            &input,
+            existing,
+            existing_name,
+            opts,
+            &mut |n| notices.push(n),
+        )
     });
     crate::notices::warn(py, &notices)?;
     let c = c.map_err(|e| library(&e))?;
@@ -867,7 +883,14 @@ pub fn calibrate_accel(
         })?
     };
     let none = CalibrationFile::default();
-    fit(py, Kind::Accel, rec.get(), &none, Path::new(IN_MEMORY), &opts)
+    fit(
+        py,
+        Kind::Accel,
+        rec.get(),
+        &none,
+        Path::new(IN_MEMORY),
+        &opts,
+    )
 }
 
 /// Gyroscope calibration (paper eq. 7): with a rotation table (columns wx_ref, wy_ref, wz_ref
@@ -937,7 +960,9 @@ pub fn calibrate_gyro(
     }
     let r = fit(py, Kind::Gyro, rec.get(), &existing, &name, &opts);
     match r {
-        Err(e) if existing.accel.is_none() && e.to_string().contains("accelerometer calibration") => {
+        Err(e)
+            if existing.accel.is_none() && e.to_string().contains("accelerometer calibration") =>
+        {
             Err(error(format!(
                 "{}; from Python: give accel=microimu.calibrate_accel(rec) (or a Calibration \
                  with an accel section)",
@@ -1036,5 +1061,12 @@ pub fn calibrate_temperature(
         ..Default::default()
     };
     let none = CalibrationFile::default();
-    fit(py, Kind::Temp, rec.get(), &none, Path::new(IN_MEMORY), &opts)
+    fit(
+        py,
+        Kind::Temp,
+        rec.get(),
+        &none,
+        Path::new(IN_MEMORY),
+        &opts,
+    )
 }

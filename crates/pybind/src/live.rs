@@ -353,7 +353,9 @@ impl Daemon {
             )));
         }
         if max_samples_per_device == 0 || queue == 0 {
-            return Err(error("max_samples_per_device and queue: expected at least 1"));
+            return Err(error(
+                "max_samples_per_device and queue: expected at least 1",
+            ));
         }
         let tap = Tap::new(TapOptions {
             interval_s: tap_interval_s,
@@ -376,8 +378,7 @@ impl Daemon {
                     .file()
                     .to_toml()
                     .map_err(|e| error(format!("calibration: {e}")))?;
-                daemon::Calibration::from_text(text, c.path_name())
-                    .map_err(|e| library(&e))?
+                daemon::Calibration::from_text(text, c.path_name()).map_err(|e| library(&e))?
             } else {
                 let p = path_arg(c, "calibration")?;
                 daemon::Calibration::load(&p).map_err(|e| library(&e))?
@@ -385,7 +386,9 @@ impl Daemon {
         }
         if track {
             let f: FilterKind = filter.parse().map_err(|_| {
-                error(format!("filter: unknown {filter:?}; use \"eskf\" or \"paper\""))
+                error(format!(
+                    "filter: unknown {filter:?}; use \"eskf\" or \"paper\""
+                ))
             })?;
             let d: Option<DetectorKind> = detector
                 .map(|d| {
@@ -423,7 +426,11 @@ impl Daemon {
 
     /// Stops the run (if still running) and waits for its end; the summary is then ready.
     #[pyo3(signature = (*_args))]
-    fn __exit__(&mut self, py: Python<'_>, _args: &Bound<'_, pyo3::types::PyTuple>) -> PyResult<bool> {
+    fn __exit__(
+        &mut self,
+        py: Python<'_>,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+    ) -> PyResult<bool> {
         self.stop();
         self.finish(py)?;
         Ok(false)
@@ -444,13 +451,15 @@ impl Daemon {
                 self.finish(py)?;
                 return Err(PyStopIteration::new_err(()));
             };
-            let got: Option<Arc<TapUpdate>> = detached(py, |cp| loop {
-                match sub.recv_timeout(WAIT) {
-                    Ok(u) => return Ok(Some(u)),
-                    Err(daemon::RecvError::Ended) => return Ok(None),
-                    Err(daemon::RecvError::Empty) => {
-                        if cp.stop() {
-                            return Ok(None);
+            let got: Option<Arc<TapUpdate>> = detached(py, |cp| {
+                loop {
+                    match sub.recv_timeout(WAIT) {
+                        Ok(u) => return Ok(Some(u)),
+                        Err(daemon::RecvError::Ended) => return Ok(None),
+                        Err(daemon::RecvError::Empty) => {
+                            if cp.stop() {
+                                return Ok(None);
+                            }
                         }
                     }
                 }

@@ -23,7 +23,8 @@ pub(crate) fn path_arg(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<PathBuf> 
     obj.extract::<PathBuf>().map_err(|_| {
         error(format!(
             "{name}: expected a path (str or os.PathLike), got {}",
-            obj.repr().map_or_else(|_| "?".to_string(), |r| r.to_string())
+            obj.repr()
+                .map_or_else(|_| "?".to_string(), |r| r.to_string())
         ))
     })
 }
@@ -196,29 +197,26 @@ impl Recording {
             }
         }
         rec.push_column(columns::T, tv.to_vec()).map_err(rec_err)?;
-        let mut push3 = |obj: &Bound<'_, PyAny>,
-                         name: &str,
-                         cols: [&str; 3],
-                         what: &str|
-         -> PyResult<()> {
-            let a = input(obj, name)?;
-            let v = view2(&a, name, 3, what, false)?;
-            same_rows(name, v.nrows(), "t", n)?;
-            if let Some((i, j)) = v
-                .indexed_iter()
-                .find(|(_, x)| x.is_infinite())
-                .map(|(ij, _)| ij)
-            {
-                return Err(error(format!(
-                    "{name}: row {i} column {j} is infinite; use a finite value, or NaN for \
+        let mut push3 =
+            |obj: &Bound<'_, PyAny>, name: &str, cols: [&str; 3], what: &str| -> PyResult<()> {
+                let a = input(obj, name)?;
+                let v = view2(&a, name, 3, what, false)?;
+                same_rows(name, v.nrows(), "t", n)?;
+                if let Some((i, j)) = v
+                    .indexed_iter()
+                    .find(|(_, x)| x.is_infinite())
+                    .map(|(ij, _)| ij)
+                {
+                    return Err(error(format!(
+                        "{name}: row {i} column {j} is infinite; use a finite value, or NaN for \
                      \"no sample\""
-                )));
-            }
-            for (k, c) in cols.iter().enumerate() {
-                rec.push_column(c, v.column(k).to_vec()).map_err(rec_err)?;
-            }
-            Ok(())
-        };
+                    )));
+                }
+                for (k, c) in cols.iter().enumerate() {
+                    rec.push_column(c, v.column(k).to_vec()).map_err(rec_err)?;
+                }
+                Ok(())
+            };
         push3(
             accel,
             "accel",
@@ -229,18 +227,19 @@ impl Recording {
         if let Some(m) = mag {
             push3(m, "mag", columns::MAG, "magnetic field x, y, z in µT")?;
         }
-        let push1 = |rec: &mut Rec, obj: &Bound<'_, PyAny>, name: &str, col: &str| -> PyResult<()> {
-            let a = input(obj, name)?;
-            let v = view1(&a, name, "value")?;
-            same_rows(name, v.len(), "t", n)?;
-            if let Some(i) = v.iter().position(|x| x.is_infinite()) {
-                return Err(error(format!(
-                    "{name}: row {i} is infinite; use a finite value, or NaN for \"no sample\""
-                )));
-            }
-            rec.push_column(col, v.to_vec())
-                .map_err(|e| error(format!("{name}: {e}")))
-        };
+        let push1 =
+            |rec: &mut Rec, obj: &Bound<'_, PyAny>, name: &str, col: &str| -> PyResult<()> {
+                let a = input(obj, name)?;
+                let v = view1(&a, name, "value")?;
+                same_rows(name, v.len(), "t", n)?;
+                if let Some(i) = v.iter().position(|x| x.is_infinite()) {
+                    return Err(error(format!(
+                        "{name}: row {i} is infinite; use a finite value, or NaN for \"no sample\""
+                    )));
+                }
+                rec.push_column(col, v.to_vec())
+                    .map_err(|e| error(format!("{name}: {e}")))
+            };
         if let Some(temp) = temp {
             push1(&mut rec, temp, "temp", columns::TEMP)?;
         }
@@ -259,8 +258,7 @@ impl Recording {
         }
         if let Some(meta) = meta {
             for (k, v) in meta.iter() {
-                let (Ok(k), Ok(v)) = (k.extract::<String>(), v.str().map(|s| s.to_string()))
-                else {
+                let (Ok(k), Ok(v)) = (k.extract::<String>(), v.str().map(|s| s.to_string())) else {
                     return Err(error("meta: expected a dict of str keys and values"));
                 };
                 if k.is_empty() || k.contains(['=', '\n', '\r']) {

@@ -35,7 +35,10 @@ fn setting(key: &str, v: &Bound<'_, PyAny>) -> PyResult<String> {
 
 /// The truth as a recording: the CSV `basestation simulate` writes beside its output
 /// (`*.truth.csv`), made by the same writer and read back, so it equals that file.
-fn truth_recording(exp: &sim::scenario::Experiment, truth: &[motion::TruthSample]) -> PyResult<Rec> {
+fn truth_recording(
+    exp: &sim::scenario::Experiment,
+    truth: &[motion::TruthSample],
+) -> PyResult<Rec> {
     let mut text = Vec::with_capacity(truth.len() * 200 + 512);
     offline::simulate::write_truth_header(&mut text, exp).map_err(|e| error(e.to_string()))?;
     for (k, s) in truth.iter().enumerate() {

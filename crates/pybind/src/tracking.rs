@@ -12,9 +12,9 @@ use numpy::{PyArray1, PyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyDictMethods};
 
+use crate::calibration::Calibration;
 use crate::convert::{self, Input, array1, array2, input, same_rows, view1, view2};
 use crate::detach::detached;
-use crate::calibration::Calibration;
 use crate::error::{error, library};
 use crate::metrics::Metrics;
 use crate::rec::Recording;
