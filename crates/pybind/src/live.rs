@@ -242,10 +242,12 @@ fn summary<'py>(py: Python<'py>, s: Summary) -> PyResult<Bound<'py, PyDict>> {
 ///
 /// Use it as a context manager and iterate it for the live data:
 ///
-///     with microimu.Daemon(["sim:walk,duration_s=10"], track=True) as d:
-///         for batch in d:              # DeviceBatch: one device, one tap update
-///             print(batch.address, batch.accel.shape, len(batch.poses))
-///     print(d.summary["streams"])
+/// ```python
+/// with microimu.Daemon(["sim:walk,duration_s=10"], track=True) as d:
+///     for batch in d:              # DeviceBatch: one device, one tap update
+///         print(batch.address, batch.accel.shape, len(batch.poses))
+/// print(d.summary["streams"])
+/// ```
 ///
 /// sources: source strings as `basestation run --source`: serial:/dev/ttyACM0[,BAUD],
 ///     tcp:HOST:PORT, tcp-listen:[ADDR:]PORT, udp:[ADDR:]PORT, file:REC.bin|REC.mcap,
