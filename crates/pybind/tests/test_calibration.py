@@ -155,6 +155,10 @@ def test_temperature_equals_the_cli(tmp_path, basestation, chamber, sensor):
     col = rec.gyro if sensor == "gyro" else rec.accel
     got = whole.gyro if sensor == "gyro" else whole.accel
     np.testing.assert_array_equal(mine.apply(col, rec.temp), got)
+    with pytest.raises(microimu.Error, match="temp has 2 rows but x has 3"):
+        mine.apply(np.zeros((3, 3)), [20.0, 21.0])
+    with pytest.raises(microimu.Error, match=r"temp: expected shape \(N,\)"):
+        mine.bias(np.zeros((2, 2)))
     # The gyro fit removes the drift with the temperature section.
     if sensor == "gyro":
         resid = got - got.mean(axis=0)

@@ -2,6 +2,9 @@
 sample the daemon decoded reaches the iterator (when its queue and batches have room), equal to
 what it collected and recorded; poses come with track=True; bad configurations are refused."""
 
+import _thread
+import threading
+
 import numpy as np
 import pytest
 
@@ -103,6 +106,20 @@ def test_stop_ends_the_iteration_with_a_summary():
     assert 0 < d.summary["streams"][0]["devices"][0]["samples"] < 600 * 640
     # Joining again gives the same summary.
     assert d.join() is not None
+
+
+def test_ctrl_c_stops_the_run_and_leaves_its_summary():
+    d = microimu.Daemon(["sim:static,duration_s=600"], realtime=True)
+    # Ctrl-C once samples flow, while the iterator waits for the next update.
+    timer = threading.Timer(0.2, _thread.interrupt_main)
+    with pytest.raises(KeyboardInterrupt):
+        with d:
+            for _ in d:
+                if not timer.is_alive() and not timer.finished.is_set():
+                    timer.start()
+    timer.join()
+    assert d.finished and d.summary["streams"][0]["failure"] is None
+    assert 0 < d.summary["streams"][0]["devices"][0]["samples"] < 600 * 640
 
 
 def test_without_a_with_block_join_runs_to_the_end():
