@@ -210,5 +210,7 @@ def test_bad_input_is_refused_naming_the_argument_column_or_row(tmp_path, calib_
         microimu.Calibration.load(notcal)
     with pytest.raises(microimu.Error, match="not a calibration file"):
         microimu.Calibration.from_toml("[accel]\nS = 3\n")
-    with pytest.raises(microimu.Error, match="none of the calibration's sections matches"):
-        microimu.Calibration(mag=microimu.calibrate_mag(mag)).apply(rec)
+    only_mag = microimu.Calibration(mag=microimu.calibrate_mag(mag))
+    with pytest.warns(UserWarning, match=r"has a \[mag\] section but .* has no mx/my/mz"):
+        with pytest.raises(microimu.Error, match="none of the calibration's sections matches"):
+            only_mag.apply(rec)
