@@ -6,12 +6,18 @@
            REPEATS wall times each, and the largest relative difference of the deviations.
            Timed twice: as allantools computes (deviations and term counts, confidence=None)
            and with the default 68.3 % bounds (noise identification and EDF at every τ)
+  orientation microimu.orientation (the paper's filter) against imufusion's Ahrs.update loop
+           (x-io, no magnetometer) and the ahrs package's EKF on the same arrays: the simulated
+           walk (microimu.simulate("walk", seed=1), 67 s at 640 Hz); best of REPEATS wall times.
+           Different filters: the figure is the cost of an attitude per sample, not accuracy
   overhead the time of one call on a 640-sample array (1 s at 640 Hz): median of many calls,
-           for allan, orientation, OnlineTracker.push, armse_2d and a trivial path_length_2d
+           for allan, orientation, OnlineTracker.push, armse_2d, a trivial path_length_2d,
+           Recording.from_arrays, Recording.accel and track
 
 Run it against a release build of the package (what `pip install ./crates/pybind` installs):
 
-  python3 -m venv /tmp/bench && /tmp/bench/bin/pip install ./crates/pybind allantools==2024.6
+  python3 -m venv /tmp/bench && /tmp/bench/bin/pip install ./crates/pybind allantools==2024.6 \
+      imufusion==1.3.3 ahrs==0.4.0
   /tmp/bench/bin/python benches/python_bench.py [--samples N] [--repeats R]
 
 Prints one JSON object. The series is the known-answer gyro axis of benches/allan_bench.py:
@@ -22,6 +28,7 @@ import argparse
 import json
 import platform
 import statistics
+from importlib.metadata import version
 import time
 
 import allantools
@@ -74,6 +81,41 @@ def bench_allan(n: int, rate: float, repeats: int) -> dict:
     }
 
 
+def bench_orientation(repeats: int) -> dict:
+    import ahrs
+    import imufusion
+
+    rec, _ = microimu.simulate("walk", seed=1)
+    t, acc, gyr, rate = rec.t, rec.accel, rec.gyro, rec.rate_hz
+    ours_s, ours_all, _ = best(lambda: microimu.orientation(t, acc, gyr, filter="paper"), repeats)
+
+    def fusion() -> np.ndarray:
+        f = imufusion.Ahrs()
+        f.set_sample_period(1.0 / rate)
+        g, a = np.degrees(gyr), acc / 9.80665  # its units: deg/s and g
+        out = np.empty((len(t), 4))
+        for i in range(len(t)):
+            f.update_no_magnetometer(g[i], a[i])
+            out[i] = f.get_quaternion()
+        return out
+
+    fusion_s, fusion_all, _ = best(fusion, repeats)
+    ekf_s, ekf_all, _ = best(lambda: ahrs.filters.EKF(gyr=gyr, acc=acc, frequency=rate).Q, repeats)
+    return {
+        "samples": len(t),
+        "rate_hz": rate,
+        "microimu_s": ours_s,
+        "microimu_runs_s": ours_all,
+        "imufusion_s": fusion_s,
+        "imufusion_runs_s": fusion_all,
+        "ahrs_ekf_s": ekf_s,
+        "ahrs_ekf_runs_s": ekf_all,
+        "speedup_vs_imufusion": fusion_s / ours_s,
+        "speedup_vs_ahrs_ekf": ekf_s / ours_s,
+        "versions": {"imufusion": version("imufusion"), "ahrs": ahrs.__version__},
+    }
+
+
 def per_call_us(f, calls: int) -> float:
     f()  # warm up
     samples = []
@@ -93,6 +135,7 @@ def bench_overhead() -> dict:
     gyro = rng.normal(0, 0.001, (n, 3))
     xy = np.cumsum(rng.normal(0, 0.01, (n, 2)), axis=0)
     tracker = microimu.OnlineTracker(rate)
+    rec = microimu.Recording.from_arrays(t=t, accel=accel, gyro=gyro)
     state = {"t0": 0.0}
 
     def push() -> None:
@@ -106,6 +149,11 @@ def bench_overhead() -> dict:
         "online_push_us": per_call_us(push, 200),
         "armse_2d_us": per_call_us(lambda: microimu.armse_2d(xy, xy[::-1]), 2000),
         "path_length_2d_us": per_call_us(lambda: microimu.path_length_2d(xy), 5000),
+        "from_arrays_us": per_call_us(
+            lambda: microimu.Recording.from_arrays(t=t, accel=accel, gyro=gyro), 2000
+        ),
+        "recording_accel_us": per_call_us(lambda: rec.accel, 5000),
+        "track_us": per_call_us(lambda: microimu.track(rec), 200),
     }
 
 
@@ -124,6 +172,7 @@ def main() -> None:
             "processor": platform.processor() or platform.machine(),
         },
         "allan": bench_allan(a.samples, a.rate, a.repeats),
+        "orientation": bench_orientation(a.repeats),
         "overhead": bench_overhead(),
     }
     print(json.dumps(out, indent=2))
