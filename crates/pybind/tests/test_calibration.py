@@ -2,6 +2,8 @@
 files (parameters to 1e-12), Calibration files round-trip and apply like `basestation apply`,
 bad input is refused naming the argument, column or row."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -55,6 +57,26 @@ def test_accel_and_gyro_equal_the_cli(cli_imu, mine_imu):
     assert gyr.provenance["items_kind"] == "transitions"
     assert acc.provenance["tool"].startswith("microimu (Python)")
     assert cli.accel.summary is None and cli.accel.report is None
+
+
+@pytest.mark.parametrize("method", ["table", "table-scalar"])
+def test_gyro_rotation_table_equals_the_cli(tmp_path, basestation, method):
+    rec, _ = microimu.simulate("turntable", seed=3)
+    path = tmp_path / "turntable.csv"
+    rec.write(path)
+    out = tmp_path / "gyro.toml"
+    cli_run = basestation("calibrate", "gyro", path, "--out", out, "--gyro-method", method)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mine = microimu.calibrate_gyro(microimu.read(path), method=method)
+    same_triad(mine, microimu.Calibration.load(out).gyro)
+    assert mine.summary in cli_run.stdout
+    # The same warnings as the CLI (the scalar criterion cannot see non-orthogonality).
+    assert [str(w.message) for w in caught] == [f"warning: {n}" for n in mine.notices]
+    assert all(f"warning: {n}" in cli_run.stderr for n in mine.notices)
+    assert bool(mine.notices) == (method == "table-scalar")
+    assert mine.report["reference"].shape == mine.report["after"].shape == (27,)
+    assert mine.table3["rms_after"] < 0.01 * mine.table3["rms_before"]
 
 
 def test_apply_equals_the_cli(tmp_path, basestation, cli_imu, xsens):
