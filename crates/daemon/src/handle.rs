@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use crossbeam_channel::Receiver;
 use recording::mcap::SessionInfo;
 
@@ -42,6 +42,18 @@ impl Daemon {
     /// [`Daemon::start`] with a stop flag of the caller's (e.g. set by its Ctrl-C handler; the
     /// library installs no signal handler). The run sets it too when it ends.
     pub fn start_with_stop(config: DaemonConfig, stop: Arc<AtomicBool>) -> Result<Self> {
+        if let Some(record) = &config.record {
+            // Creating the recording truncates it: a replayed file must not be its own output.
+            let replayed: Vec<&std::path::Path> = config
+                .sources
+                .iter()
+                .filter_map(|s| match s {
+                    SourceSpec::File(p) => Some(p.as_path()),
+                    _ => None,
+                })
+                .collect();
+            recording::output::check_outputs(&replayed, &[record])?;
+        }
         let session = SessionInfo::now(config.software.clone(), config.label());
         let cal_meta = config
             .calibration
@@ -177,15 +189,23 @@ fn spawn_readers(feed: &Feed, config: &DaemonConfig) -> Result<Readers> {
         let f = feed.clone();
         let h = match spec.clone() {
             SourceSpec::Serial { path, baud } => {
+                serial::check(&path, baud, config.wait_for_sources)?;
                 std::thread::spawn(move || serial::run(f, path, baud))
             }
-            SourceSpec::TcpConnect(addr) => std::thread::spawn(move || net::connect(f, addr)),
-            SourceSpec::TcpListen(addr) => std::thread::spawn(move || net::listen(f, addr)),
-            SourceSpec::Udp(addr) => std::thread::spawn(move || net::udp(f, addr)),
+            SourceSpec::TcpConnect(addr) => {
+                let first = net::connect_first(&addr, config.wait_for_sources)?;
+                std::thread::spawn(move || net::connect(f, addr, first))
+            }
+            SourceSpec::TcpListen(addr) => {
+                let listener = net::bind_tcp(addr)?;
+                std::thread::spawn(move || net::listen(f, addr, listener))
+            }
+            SourceSpec::Udp(addr) => {
+                let socket = net::bind_udp(addr)?;
+                std::thread::spawn(move || net::udp(f, addr, socket))
+            }
             SourceSpec::File(path) => {
-                if !path.exists() {
-                    bail!("source file:{}: no such file", path.display());
-                }
+                replay::check(&path)?;
                 std::thread::spawn(move || replay::run(f, &path))
             }
             SourceSpec::Sim { scenario, sets } => {

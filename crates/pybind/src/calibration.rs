@@ -610,6 +610,7 @@ impl Calibration {
         let input = r.name();
         let opts = offline::apply::ApplyOptions {
             temp_column: temp_column.to_string(),
+            ..Default::default()
         };
         let name = self.name();
         let file = &self.file;

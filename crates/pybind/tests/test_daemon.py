@@ -152,5 +152,5 @@ def test_bad_configurations_are_refused_naming_what_is_wrong(tmp_path):
         microimu.Daemon(["sim:static"], duration_s=-1)
     with pytest.raises(microimu.Error, match="pose_every: expected at least 1"):
         microimu.Daemon(["sim:static"], pose_every=0)
-    with pytest.raises(microimu.Error, match="record"):
+    with pytest.raises(microimu.Error, match=r"x.mcap: the directory .* does not exist"):
         microimu.Daemon(["sim:static,duration_s=1"], record=tmp_path / "no" / "dir" / "x.mcap").start()

@@ -50,7 +50,7 @@ def test_from_arrays_writes_and_reads_back_exactly(tmp_path):
     rng = np.random.default_rng(5)
     n = 500
     t = np.arange(n) / 640.0
-    acc = rng.normal(size=(n, 3))
+    acc = rng.normal(size=(n, 3)) + [0.0, 0.0, 9.81]
     gyr = rng.normal(size=(n, 3)).astype(np.float32)  # converted
     mag = np.full((n, 3), np.nan)
     mag[::64] = rng.normal(size=(len(mag[::64]), 3)) * 40

@@ -200,7 +200,7 @@ def test_orientation_refuses_bad_input() -> None:
     assert "align_window" in error_of(o, t, accel, gyro, align_window="long")
     assert "max_step" in error_of(o, t, accel, gyro, max_step=-1.0)
     assert "gravity" in error_of(o, t, accel, gyro, gravity=-9.8)
-    assert "detector" in error_of(o, t, accel, gyro, detector="shoe", threshold=-1.0)
+    assert "threshold -1" in error_of(o, t, accel, gyro, detector="shoe", threshold=-1.0)
     assert "zero" in error_of(o, t, np.zeros((300, 3)), gyro)
 
 

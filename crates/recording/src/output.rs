@@ -48,6 +48,26 @@ pub fn ensure_not_input(output: &Path, inputs: &[&Path]) -> Result<(), Error> {
     Ok(())
 }
 
+/// Everything a command checks about its outputs before any work: each can be written
+/// ([`ensure_writable`]), none is one of the `inputs` ([`ensure_not_input`]), and no two name the
+/// same file (`--out x --plot x` would leave only the last one written).
+pub fn check_outputs(inputs: &[&Path], outputs: &[&Path]) -> Result<(), Error> {
+    for (k, out) in outputs.iter().enumerate() {
+        ensure_writable(out)?;
+        ensure_not_input(out, inputs)?;
+        for other in &outputs[..k] {
+            if other == out || same_file(other, out) {
+                return Err(Error::new(ErrorKind::Io(format!(
+                    "is given for two outputs (also as {}); give each output its own path",
+                    other.display()
+                )))
+                .at(out));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Checks, before the work, that `path` can be written: its directory exists and it is not a
 /// directory. Commands call it for every output (plots and reports too) so that a bad path fails
 /// at once instead of after the main output was written.
@@ -125,11 +145,17 @@ pub fn write_with(
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "out".into());
-            let mut tmp = tempfile::Builder::new()
-                .prefix(&format!(".{name}."))
-                .suffix(".tmp")
-                .tempfile_in(parent_dir(&p))
-                .map_err(io)?;
+            let prefix = format!(".{name}.");
+            let mut builder = tempfile::Builder::new();
+            builder.prefix(&prefix).suffix(".tmp");
+            // A new output gets the permissions any new file gets (0666 less the umask), not
+            // the owner-only ones of a temporary file.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                builder.permissions(fs::Permissions::from_mode(0o666));
+            }
+            let mut tmp = builder.tempfile_in(parent_dir(&p)).map_err(io)?;
             if let Ok(m) = fs::metadata(&p) {
                 // Keep the permissions of the file being replaced.
                 let _ = fs::set_permissions(tmp.path(), m.permissions());
@@ -158,6 +184,43 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A new output is readable by others as any new file is (with the usual umask 022), not
+    /// owner-only like the temporary file it is written through.
+    #[cfg(unix)]
+    #[test]
+    fn a_new_output_gets_the_permissions_of_a_new_file() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain");
+        fs::write(&plain, "x").unwrap();
+        let out = dir.path().join("out");
+        write_bytes(&out, b"x").unwrap();
+        let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&out), mode(&plain));
+    }
+
+    #[test]
+    fn check_outputs_refuses_an_input_a_missing_directory_and_one_file_twice() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.csv");
+        fs::write(&input, "t\n0\n").unwrap();
+        let spelled = dir.path().join(".").join("in.csv");
+        let e = check_outputs(&[&input], &[&spelled])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("same file as the input"), "{e}");
+        let a = dir.path().join("a.csv");
+        let e = check_outputs(&[&input], &[&a, &a]).unwrap_err().to_string();
+        assert!(e.contains("two outputs"), "{e}");
+        let nowhere = dir.path().join("no/such/dir/x.csv");
+        let e = check_outputs(&[&input], &[&nowhere])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("does not exist"), "{e}");
+        check_outputs(&[&input], &[&a, &dir.path().join("b.png")]).unwrap();
+        assert_eq!(fs::read_to_string(&input).unwrap(), "t\n0\n");
+    }
 
     #[test]
     fn an_output_that_is_an_input_is_refused_under_any_spelling() {

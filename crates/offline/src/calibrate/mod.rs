@@ -158,6 +158,8 @@ pub struct CalibrateOptions {
     pub sensor: Option<TempSensor>,
     /// Recorded in the section's provenance as the tool that made it.
     pub tool: String,
+    /// How [`calibrate_file`] reads its input (foreign units of a CSV file).
+    pub input: InputOptions,
 }
 
 impl Default for CalibrateOptions {
@@ -173,6 +175,7 @@ impl Default for CalibrateOptions {
             temp_column: recording::columns::TEMP.into(),
             sensor: None,
             tool: format!("microimu offline {}", env!("CARGO_PKG_VERSION")),
+            input: Default::default(),
         }
     }
 }
@@ -270,12 +273,27 @@ pub fn calibrate_file(
     opts: &CalibrateOptions,
     notify: Notify,
 ) -> Result<Calibration> {
+    // The calibration file `out` may exist: it is merged into, through a temporary file.
+    recording::output::check_outputs(&[input], &[out])?;
     let mut cal = crate::calfile::read_or_new(out)?;
-    let rec = crate::input::read(input, &InputOptions::default(), notify)?;
+    let rec = crate::input::read(input, &opts.input, notify)?;
     let c = calibrate(kind, &rec, input, &cal, out, opts, notify)?;
     c.merge_into(&mut cal);
     crate::calfile::write(out, &cal)?;
     Ok(c)
+}
+
+/// Refuses options no fit can use (before any work).
+fn check_options(o: &CalibrateOptions) -> Result<()> {
+    use crate::checks::{gravity, non_negative, positive, positive_opt};
+    gravity(o.gravity)?;
+    positive_opt("--full-scale", o.full_scale, "(sensor units)")?;
+    positive_opt("--field-ut", o.field_ut, "µT")?;
+    positive("--window", o.detector.window_s, "s")?;
+    positive("--threshold", o.detector.k, "")?;
+    positive_opt("--init-rest", o.detector.init_s, "s")?;
+    non_negative("--min-pose", o.detector.min_duration_s, "s")?;
+    Ok(())
 }
 
 /// Fits `kind` from `rec` (named `input` in messages and provenance). `existing` is the
@@ -293,6 +311,7 @@ pub fn calibrate(
     if rec.is_empty() {
         bail!("{}: recording has no samples", input.display());
     }
+    check_options(opts)?;
     match kind {
         Kind::Accel => accel(rec, input, opts, notify),
         Kind::Gyro => gyro(rec, input, existing, existing_name, opts, notify),
