@@ -64,7 +64,8 @@ pub struct DeviceBatch {
     /// Its samples cut from this update (over max_samples_per_device).
     #[pyo3(get)]
     samples_cut: u32,
-    /// The device's counters since the start: samples, packets, packets_lost,
+    /// The device's counters since the start: samples, packets, packets_per_s (the packet
+    /// rate over the last second of its time line, None at first), packets_lost,
     /// samples_missing, gaps, sample_rate_hz (Hz), rssi_dbm (dBm), lqi, drift_ppm (ppm),
     /// temp_mcu_c, temp_gyro_c (°C), mag_ut (µT, the last field reading), calibrated, tracking.
     #[pyo3(get)]
@@ -93,6 +94,7 @@ fn state<'py>(py: Python<'py>, d: &daemon::DeviceState) -> PyResult<Bound<'py, P
     let s = PyDict::new(py);
     s.set_item("samples", d.samples)?;
     s.set_item("packets", d.packets)?;
+    s.set_item("packets_per_s", d.packets_per_s)?;
     s.set_item("packets_lost", d.packets_lost)?;
     s.set_item("samples_missing", d.samples_missing)?;
     s.set_item("gaps", d.gaps)?;

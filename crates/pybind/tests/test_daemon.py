@@ -41,6 +41,8 @@ def test_every_sample_reaches_the_iterator_as_collected_and_recorded(tmp_path):
     assert s["tap"]["samples_cut"] == 0 and all(b.samples_cut == 0 for b in batches)
     assert np.all(np.diff(idx) > 0)
     assert batches[-1].state["samples"] == dev["samples"]
+    # 160 IMU packets (4 samples each) and 10 AUX packets a second of the device's time line.
+    assert 150 < batches[-1].state["packets_per_s"] < 190
     # The collected recording: the same samples in SI units.
     (col,) = s["collected"]
     rec = col["recording"]

@@ -745,7 +745,7 @@ class DeviceBatch:
     def samples_cut(self) -> int: ...
     @property
     def state(self) -> dict[str, Any]:
-        """The device's counters and last readings (Hz, dBm, ppm, °C, µT)."""
+        """The device's counters, packet rate (1/s) and last readings (Hz, dBm, ppm, °C, µT)."""
     def __len__(self) -> int: ...
 
 @final
