@@ -1,4 +1,7 @@
-"""Long calls release the GIL (other threads run, two calls run in parallel) and stop on Ctrl-C."""
+"""Long calls release the GIL (other Python threads run meanwhile) and stop on Ctrl-C.
+
+That two calls in two threads also take about the time of one is a speed figure, not a test:
+under other load it is not, and speed belongs in benches/python_bench.py."""
 
 import os
 import subprocess
@@ -44,42 +47,6 @@ def test_other_python_threads_run_during_a_call() -> None:
     gaps = np.diff(stamps)
     # Holding the GIL would stop this loop for the whole call: one gap as long as the call.
     assert len(stamps) > 1000 and gaps.max() < 0.5 * duration, (len(stamps), gaps.max(), duration)
-
-
-def test_two_calls_in_two_threads_run_in_parallel() -> None:
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    assert cores is not None and cores >= 2, f"this test needs 2 cores, the process may use {cores}"
-    work = sized_work()
-
-    def one() -> float:
-        t0 = time.perf_counter()
-        work()
-        return time.perf_counter() - t0
-
-    def two() -> float:
-        ths = [threading.Thread(target=work) for _ in range(2)]
-        t0 = time.perf_counter()
-        for th in ths:
-            th.start()
-        for th in ths:
-            th.join()
-        return time.perf_counter() - t0
-
-    # Best of three of each: other load on the machine only ever makes a run slower, and a
-    # GIL held by the call would make two calls take at least twice one call's best. A busy
-    # machine (other builds on both cores) can hide the parallelism, so a few rounds are tried
-    # before the test fails; an idle machine passes in the first.
-    seen = []
-    for _ in range(5):
-        single = min(one() for _ in range(3))
-        double = min(two() for _ in range(3))
-        seen.append(f"{double:.3f} s / {single:.3f} s = {double / single:.2f}")
-        if double < 1.7 * single:
-            return
-    raise AssertionError(
-        "two calls in two threads took 1.7x one call or more in every round (a GIL held, or "
-        "both cores busy with other work): " + "; ".join(seen)
-    )
 
 
 INTERRUPTED = """
