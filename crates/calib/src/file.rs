@@ -100,6 +100,28 @@ pub struct TriadSection {
 }
 
 impl TriadSection {
+    /// A section holding only the error model `t` (S and B), without fit statistics or
+    /// provenance: what `apply` and the live correction need, e.g. in their tests.
+    pub fn from_triad(t: &Triad) -> Self {
+        Self {
+            model: String::new(),
+            method: String::new(),
+            unit: String::new(),
+            s: rows(&t.s),
+            b: t.b.into(),
+            s_std: [[0.0; 3]; 3],
+            b_std: [0.0; 3],
+            axis_scale: [1.0; 3],
+            nonorthogonality_rad: [0.0; 3],
+            field_ut: None,
+            fixed: Vec::new(),
+            observability: Default::default(),
+            residuals: Default::default(),
+            table3: Default::default(),
+            provenance: Default::default(),
+        }
+    }
+
     /// The error model.
     pub fn triad(&self) -> Triad {
         Triad {

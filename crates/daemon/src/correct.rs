@@ -125,23 +125,7 @@ mod tests {
     use super::*;
 
     fn section(t: &calib::triad::Triad) -> TriadSection {
-        TriadSection {
-            model: String::new(),
-            method: String::new(),
-            unit: String::new(),
-            s: calib::file::rows(&t.s),
-            b: t.b.into(),
-            s_std: [[0.0; 3]; 3],
-            b_std: [0.0; 3],
-            axis_scale: [1.0; 3],
-            nonorthogonality_rad: [0.0; 3],
-            field_ut: None,
-            fixed: Vec::new(),
-            observability: Default::default(),
-            residuals: Default::default(),
-            table3: Default::default(),
-            provenance: Default::default(),
-        }
+        TriadSection::from_triad(t)
     }
 
     #[test]

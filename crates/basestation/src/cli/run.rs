@@ -460,23 +460,7 @@ mod tests {
             s: Matrix3::new(1.02, 0.01, -0.003, 0.0, 0.98, 0.004, 0.0, 0.0, 1.01),
             b: Vector3::new(0.1, -0.2, 0.05),
         };
-        let section = TriadSection {
-            model: String::new(),
-            method: String::new(),
-            unit: String::new(),
-            s: calib::file::rows(&t.s),
-            b: t.b.into(),
-            s_std: [[0.0; 3]; 3],
-            b_std: [0.0; 3],
-            axis_scale: [1.0; 3],
-            nonorthogonality_rad: [0.0; 3],
-            field_ut: None,
-            fixed: Vec::new(),
-            observability: Default::default(),
-            residuals: Default::default(),
-            table3: Default::default(),
-            provenance: Default::default(),
-        };
+        let section = TriadSection::from_triad(&t);
         let cal = CalibrationFile {
             accel: Some(section.clone()),
             gyro: Some(section.clone()),
