@@ -509,14 +509,11 @@ const CONSENSUS_SCORED: usize = 5000;
 
 /// Least-median-of-squares consensus: the ellipsoid through random subsets of
 /// [`CONSENSUS_SUBSET`] samples with the smallest median norm residual, and the samples within
-/// [`OUTLIER_SIGMAS`] robust standard deviations of it. A fifth of the samples being spikes still
-/// leaves about one subset in a hundred clean, and one clean subset is enough; the L1 fit alone
-/// is moved by a few percent of moderate spikes. Deterministic (fixed seed).
-fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
-    let n = samples.len();
-    if n < 2 * CONSENSUS_SUBSET {
-        return samples.to_vec();
-    }
+/// [`OUTLIER_SIGMAS`] robust standard deviations of it. Subsets are drawn from, and scored on,
+/// `pool` (the [`spread_out`] samples). A fifth of the samples being spikes still leaves about
+/// one subset in fifteen clean, and one clean subset is enough; the L1 fit alone is moved by a
+/// few percent of moderate spikes. Deterministic (fixed seed).
+fn consensus(samples: &[[f64; 3]], pool: &[usize]) -> Vec<[f64; 3]> {
     // splitmix64: a dozen lines instead of a random-number dependency for index picking.
     let mut state = 0x006d_6167_5f66_6974_u64;
     let mut next = move || {
@@ -526,7 +523,6 @@ fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
         z ^ (z >> 31)
     };
-    let pool = spread_out(samples);
     if pool.len() < 2 * CONSENSUS_SUBSET {
         return samples.to_vec();
     }
@@ -574,7 +570,7 @@ fn consensus(samples: &[[f64; 3]]) -> Vec<[f64; 3]> {
     let all: Vec<Vector3<f64>> = samples.iter().map(|s| Vector3::from(*s)).collect();
     let within = |l: &Matrix3<f64>, b: &Vector3<f64>| -> Vec<[f64; 3]> {
         let r = residuals(l, b, &all);
-        let lim = OUTLIER_SIGMAS * scale_over(&r, &pool);
+        let lim = OUTLIER_SIGMAS * scale_over(&r, pool);
         samples
             .iter()
             .zip(r.iter())
@@ -682,7 +678,8 @@ pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit>
     // the refined fit. (A cut by distance from the median before any fit would be cheaper, but
     // a recording that rests in one pose for most of its length has a median distance of a few
     // noise widths, and such a cut drops the whole rotation.)
-    let seed = consensus(samples);
+    let pool = spread_out(samples);
+    let seed = consensus(samples, &pool);
     if seed.len() < MIN_SAMPLES {
         return Err(too_many(seed.len()));
     }
@@ -699,7 +696,7 @@ pub fn fit_robust(samples: &[[f64; 3]], field_ut: Option<f64>) -> Result<MagFit>
             .iter()
             .map(|m| (c * Vector3::from(*m) - hub.triad.b).norm() / f - 1.0),
     );
-    let lim = OUTLIER_SIGMAS * scale_over(&r, &spread_out(samples));
+    let lim = OUTLIER_SIGMAS * scale_over(&r, &pool);
     let inliers: Vec<[f64; 3]> = samples
         .iter()
         .zip(r.iter())
